@@ -1,0 +1,50 @@
+"""The `axisrig` command: parses, calls one function per subcommand, prints.
+
+Each subcommand lives in its own module of this package with a
+`register(subparsers)` function that adds its parser and sets `run`.
+A user's mistake (any type of `axisrig.errors.user_error_types()`, or argparse's own complaint) is one
+line on stderr and exit code 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from axisrig.errors import UserError, user_error_types
+
+# One module per subcommand; each adds itself with register(subparsers).
+SUBCOMMAND_MODULES = [
+]
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse prints usage plus the error; we want one line and exit 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise UserError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import importlib
+
+    parser = _OneLineParser(prog="axisrig", description=__doc__.splitlines()[0])
+    subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_OneLineParser)
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.run(args) or 0)
+    except user_error_types() as error:
+        print(f"axisrig: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("axisrig: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
