@@ -12,6 +12,7 @@ class UserError(Exception):
 
 def user_error_types() -> tuple[type[BaseException], ...]:
     """Every package's base class for bad input, plus our own."""
+    from ident.errors import IdentError
     from planner.errors import PlannerInputError
 
-    return (UserError, PlannerInputError)
+    return (UserError, PlannerInputError, IdentError)
