@@ -1,0 +1,183 @@
+"""The axis model of thesis 2.6 / 3.2: states, limits, parameters, and their validation.
+
+States (thesis Eq. 2.33, with the gear of DESIGN.md):
+
+    theta' = omega                       arm angle, rad
+    omega' = G (tau + tau_ext) / I       arm velocity, rad/s
+    tau'   = u                           motor torque, Nm; u in Nm/s
+
+I (kg m^2, at the arm) and tau_ext (Nm, referred to the motor) are constants or
+functions of the arm angle theta (varying dynamics: gravity, configuration-
+dependent inertia). They are evaluated at every step: the planner samples a
+function onto a fine table over the positions the move can visit (see
+`AxisModel.dynamics_table`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Union
+
+import numpy as np
+
+from planner.errors import PlannerInputError
+
+ParameterOfTheta = Union[float, Callable[[float], float]]
+
+# Points of the table a position-dependent I or tau_ext is sampled onto. Linear
+# interpolation error is about (span/points)^2 f''/8: 1e-10 relative for 1 rad.
+TABLE_POINTS = 65537
+
+
+@dataclass(frozen=True)
+class State:
+    """One sample of the axis: arm angle (rad), arm velocity (rad/s), motor torque (Nm)."""
+
+    theta: float
+    omega: float = 0.0
+    tau: float = 0.0
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.theta, self.omega, self.tau], dtype=float)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of thesis Eq. 2.33: u in Nm/s, tau in Nm (motor), omega in rad/s (arm).
+
+    Asymmetric limits are allowed; Eq. 2.34 requires u_min < 0 < u_max,
+    w_min < 0 < w_max and tau_min < -tau_ext < tau_max everywhere on the move.
+    """
+
+    u_max: float
+    u_min: float
+    tau_max: float
+    tau_min: float
+    w_max: float
+    w_min: float
+
+    @classmethod
+    def symmetric(cls, u_max: float, tau_max: float, w_max: float) -> "Limits":
+        return cls(u_max, -u_max, tau_max, -tau_max, w_max, -w_max)
+
+    def as_array(self) -> np.ndarray:
+        """[u_min, u_max, tau_min, tau_max, w_min, w_max], the order the numeric core uses."""
+        return np.array([self.u_min, self.u_max, self.tau_min, self.tau_max, self.w_min, self.w_max])
+
+
+@dataclass(frozen=True)
+class AxisModel:
+    """Parameters of one axis. inertia and tau_ext: constants or functions of theta (rad)."""
+
+    inertia: ParameterOfTheta = 0.1
+    gear: float = 33.0
+    tau_ext: ParameterOfTheta = 0.0
+    h: float = 4e-4
+
+    @property
+    def varying(self) -> bool:
+        return callable(self.inertia) or callable(self.tau_ext)
+
+    def k_and_c(self, theta: float) -> tuple[float, float]:
+        """The true G/I (1/(kg m^2)) and tau_ext (Nm) at theta, straight from the model."""
+        inertia = self.inertia(theta) if callable(self.inertia) else self.inertia
+        tau_ext = self.tau_ext(theta) if callable(self.tau_ext) else self.tau_ext
+        return self.gear / inertia, tau_ext
+
+    def dynamics_table(self, theta_low: float, theta_high: float) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """(theta_0, dtheta, k[], c[]) on a uniform grid; one point when nothing varies.
+
+        The numeric core interpolates linearly and holds the end values outside.
+        """
+        if not self.varying:
+            k, c = self.k_and_c(0.0)
+            return 0.0, 1.0, np.array([k]), np.array([c])
+        grid = np.linspace(theta_low, theta_high, TABLE_POINTS)
+        k = np.empty_like(grid)
+        c = np.empty_like(grid)
+        for i, theta in enumerate(grid):
+            k[i], c[i] = self.k_and_c(float(theta))
+        return float(grid[0]), float(grid[1] - grid[0]), k, c
+
+
+def _require_finite(field: str, value) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise PlannerInputError(field, value, "must be a number") from None
+    if not math.isfinite(number):
+        raise PlannerInputError(field, value, "must be a finite number")
+    return number
+
+
+def validate_limits(limits: Limits) -> None:
+    """Thesis Eq. 2.34 for the signs; tau_ext is checked along the move by `validate_dynamics`."""
+    for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"):
+        _require_finite(name, getattr(limits, name))
+    if not limits.u_max > 0:
+        raise PlannerInputError("u_max", limits.u_max, "must be > 0 Nm/s (thesis Eq. 2.34)")
+    if not limits.u_min < 0:
+        raise PlannerInputError("u_min", limits.u_min, "must be < 0 Nm/s (thesis Eq. 2.34)")
+    if not limits.w_max > 0:
+        raise PlannerInputError("w_max", limits.w_max, "must be > 0 rad/s (thesis Eq. 2.34)")
+    if not limits.w_min < 0:
+        raise PlannerInputError("w_min", limits.w_min, "must be < 0 rad/s (thesis Eq. 2.34)")
+    if not limits.tau_max > limits.tau_min:
+        raise PlannerInputError("tau_max", limits.tau_max, f"must be > tau_min = {limits.tau_min} Nm")
+
+
+def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_high: float) -> None:
+    """h > 0, gear > 0, I > 0 and tau_min < -tau_ext < tau_max (Eq. 2.34) on [theta_low, theta_high]."""
+    h = _require_finite("h", model.h)
+    if not h > 0:
+        raise PlannerInputError("h", model.h, "must be > 0 s")
+    gear = _require_finite("gear", model.gear)
+    if not gear > 0:
+        raise PlannerInputError("gear", model.gear, "must be > 0")
+    probes = np.linspace(theta_low, theta_high, 257) if model.varying else np.array([theta_low])
+    for theta in probes:
+        inertia = model.inertia(float(theta)) if callable(model.inertia) else model.inertia
+        tau_ext = model.tau_ext(float(theta)) if callable(model.tau_ext) else model.tau_ext
+        inertia = _require_finite("inertia", inertia)
+        tau_ext = _require_finite("tau_ext", tau_ext)
+        where = f" at theta = {theta:.6g} rad" if model.varying else ""
+        if not inertia > 0:
+            raise PlannerInputError("inertia", inertia, f"must be > 0 kg m^2{where}")
+        if not limits.tau_min < -tau_ext < limits.tau_max:
+            raise PlannerInputError(
+                "tau_ext", tau_ext,
+                f"must satisfy tau_min < -tau_ext < tau_max, i.e. {limits.tau_min} < {-tau_ext:.6g} < "
+                f"{limits.tau_max} Nm{where} (thesis Eq. 2.34)")
+
+
+def validate_state(field: str, state: State, limits: Limits, model: AxisModel, backward: bool) -> None:
+    """A start (or finish) must lie inside the limits and be recoverable.
+
+    Recoverable: with the hardest torque change the velocity limit is still
+    avoidable, omega + k (tau + c) |tau + c| / (2 |u|) within [w_min, w_max], where
+    u is the braking jerk of the right sign (u_min when accelerating, u_max when
+    decelerating). For a finish the same holds in backward time (u signs swap).
+    """
+    theta = _require_finite(f"{field}.theta", state.theta)
+    omega = _require_finite(f"{field}.omega", state.omega)
+    tau = _require_finite(f"{field}.tau", state.tau)
+    if not limits.w_min <= omega <= limits.w_max:
+        raise PlannerInputError(f"{field}.omega", omega, f"must lie in [w_min, w_max] = [{limits.w_min}, {limits.w_max}] rad/s")
+    if not limits.tau_min <= tau <= limits.tau_max:
+        raise PlannerInputError(f"{field}.tau", tau, f"must lie in [tau_min, tau_max] = [{limits.tau_min}, {limits.tau_max}] Nm")
+    k, c = model.k_and_c(theta)
+    accel = tau + c
+    if accel == 0:
+        return
+    # Forward time: a positive acceleration is braked with u_min; backward time swaps the jerks.
+    if (accel > 0) != backward:
+        jerk = limits.u_min
+    else:
+        jerk = limits.u_max
+    direction = -1.0 if backward else 1.0
+    peak = omega + direction * k * accel * abs(accel) / (2.0 * abs(jerk))
+    if not limits.w_min - 1e-12 * abs(limits.w_min) <= peak <= limits.w_max * (1 + 1e-12):
+        raise PlannerInputError(
+            f"{field}.tau", tau,
+            f"cannot be brought to zero acceleration before the velocity leaves [w_min, w_max] "
+            f"(peak {peak:.6g} rad/s {'before' if backward else 'after'} this state)")

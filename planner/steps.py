@@ -1,0 +1,167 @@
+"""Exact zero-order-hold steps and the limit-aware forward/backward paths (thesis 2.6-2.8, 3.2, 3.7).
+
+Everything here is compiled with numba and works on plain floats and arrays.
+
+Frames. One policy, "push theta up as hard as the limits allow", serves all four
+paths the planner needs, by looking at the axis through a frame (m, r):
+
+    theta' = m theta,  omega' = m r omega,  tau' = m tau,  u' = m r u,  tau_ext' = m tau_ext
+
+m = -1 mirrors the axis (the same policy then pushes theta down: u_pmin of
+thesis 7.2), r = -1 reverses time (thesis 2.7: A and B change sign; stepping
+forward in the reversed frame is a backward step of the real axis). The
+backward path from the finish is the forward policy in a reversed frame.
+
+Varying dynamics. k = G/I and c = tau_ext come from a table over theta (one
+entry when constant). A real step from x_k to x_k+1 holds the parameters of x_k.
+A backward step therefore needs them at its own result: it is solved by fixed-
+point iteration, so that a backward path re-simulated forward is reproduced.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+IMPLICIT_ITERATIONS = 4
+
+
+@njit(cache=True)
+def k_c_at(theta, theta0, dtheta, k_table, c_table):
+    """G/I and tau_ext at theta, linear interpolation in the table (ends held)."""
+    n = k_table.shape[0]
+    if n == 1:
+        return k_table[0], c_table[0]
+    x = (theta - theta0) / dtheta
+    if x <= 0.0:
+        return k_table[0], c_table[0]
+    if x >= n - 1:
+        return k_table[n - 1], c_table[n - 1]
+    i = int(x)
+    f = x - i
+    return (k_table[i] + f * (k_table[i + 1] - k_table[i]),
+            c_table[i] + f * (c_table[i + 1] - c_table[i]))
+
+
+@njit(cache=True)
+def zoh_step(theta, omega, tau, u, dt, k, c):
+    """Exact ZOH of the triple integrator over dt (negative dt steps backward, thesis 2.7)."""
+    a = tau + c
+    return (theta + omega * dt + k * a * dt * dt / 2.0 + k * u * dt * dt * dt / 6.0,
+            omega + k * a * dt + k * u * dt * dt / 2.0,
+            tau + u * dt)
+
+
+@njit(cache=True)
+def frame_k_c(theta_f, m, theta0, dtheta, k_table, c_table):
+    """k and c seen in frame (m, r) at the frame's theta."""
+    k, c = k_c_at(m * theta_f, theta0, dtheta, k_table, c_table)
+    return k, m * c
+
+
+@njit(cache=True)
+def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
+    """One step forward in frame time; implicit parameters when the frame runs backward (r = -1)."""
+    k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
+    nt, nw, nq = zoh_step(theta, omega, tau, u, h, k, c)
+    if r < 0 and k_table.shape[0] > 1:
+        for _ in range(IMPLICIT_ITERATIONS):
+            k, c = frame_k_c(nt, m, theta0, dtheta, k_table, c_table)
+            nt, nw, nq = zoh_step(theta, omega, tau, u, h, k, c)
+    return nt, nw, nq
+
+
+@njit(cache=True)
+def velocity_peak(omega, tau, u, h, k, c, u_brake):
+    """Highest velocity this step and the hardest braking to zero acceleration after it can reach.
+
+    u_brake < 0. The braking that follows is taken as full u_brake steps and one
+    last partial step landing exactly on zero acceleration at a sample (thesis
+    Eq. 3.12): its velocity gain is k h (n (s + r) + r) / 2 with s the
+    acceleration torque after this step, n the whole steps and r the rest.
+    """
+    s0 = tau + c
+    s1 = s0 + u * h
+    omega1 = omega + k * s0 * h + k * u * h * h / 2.0
+    peak = max(omega, omega1)
+    if s0 > 0.0 and s1 < 0.0:
+        # zero acceleration inside this step: omega's vertex
+        peak = max(peak, omega + k * s0 * s0 / (2.0 * -u))
+    if s1 <= 0.0:
+        return peak
+    n = math.floor(s1 / (-u_brake * h))
+    rest = s1 - n * (-u_brake * h)
+    return max(peak, omega1 + k * h * (n * (s1 + rest) + rest) / 2.0)
+
+
+@njit(cache=True)
+def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi):
+    """The largest u that keeps every limit, now and in the braking it commits to.
+
+    Thesis 2.6: u_pmax is u_max until the torque or the velocity limit needs
+    otherwise. The torque limit is met exactly at the sample (u = (tau_hi - tau)/h);
+    the velocity limit by the largest u whose braking still ends at or below
+    w_hi (found by bisection: the peak grows monotonically with u).
+    """
+    top = min(u_hi, (tau_hi - tau) / h)
+    bottom = max(u_lo, (tau_lo - tau) / h)
+    if top < bottom:
+        top = bottom
+    if velocity_peak(omega, tau, top, h, k, c, u_lo) <= w_hi:
+        return top
+    if velocity_peak(omega, tau, bottom, h, k, c, u_lo) > w_hi:
+        return bottom
+    lo = bottom
+    hi = top
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if mid == lo or mid == hi:
+            break
+        if velocity_peak(omega, tau, mid, h, k, c, u_lo) <= w_hi:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def frame_limits(limits, m, r):
+    """Limits [u_min, u_max, tau_min, tau_max, w_min, w_max] as seen in frame (m, r)."""
+    su = m * r
+    u_a = su * limits[0]
+    u_b = su * limits[1]
+    t_a = m * limits[2]
+    t_b = m * limits[3]
+    w_a = su * limits[4]
+    w_b = su * limits[5]
+    return (min(u_a, u_b), max(u_a, u_b), min(t_a, t_b), max(t_a, t_b), min(w_a, w_b), max(w_a, w_b))
+
+
+@njit(cache=True)
+def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table):
+    """n steps of the push-up policy in frame (m, r) from x0, returned in real coordinates.
+
+    states[i] is the real state after i frame steps; controls[i] the real u of the
+    step between states[i] and states[i+1] (for r = -1 that step runs backward:
+    states[i+1] is the earlier sample).
+    """
+    u_lo, u_hi, t_lo, t_hi, w_lo, w_hi = frame_limits(limits, m, r)
+    su = m * r
+    states = np.empty((n + 1, 3))
+    controls = np.empty(n)
+    theta = m * x0[0]
+    omega = su * x0[1]
+    tau = m * x0[2]
+    states[0, 0] = x0[0]
+    states[0, 1] = x0[1]
+    states[0, 2] = x0[2]
+    for i in range(n):
+        k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
+        u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi)
+        theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
+        states[i + 1, 0] = m * theta
+        states[i + 1, 1] = su * omega
+        states[i + 1, 2] = m * tau
+        controls[i] = su * u
+    return states, controls
