@@ -1,0 +1,62 @@
+"""Checks and loading of input/output records for the fits.
+
+A record is two equal-length float arrays: u (input, e.g. current reference
+in A) and y (output, e.g. actual current in A), sampled every h seconds.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from ident.errors import BadDataError
+
+
+def checked_signals(u, y, name: str = "data") -> tuple[np.ndarray, np.ndarray]:
+    """Return u, y as 1-D float arrays, or raise BadDataError naming the problem."""
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.ndim != 1 or y.ndim != 1:
+        raise BadDataError(f"{name}: u and y must be 1-D sequences, got shapes {u.shape} and {y.shape}")
+    if len(u) != len(y):
+        raise BadDataError(f"{name}: mismatched lengths, u has {len(u)} samples and y has {len(y)}; they must be equal")
+    for label, signal in (("u", u), ("y", y)):
+        bad = np.flatnonzero(~np.isfinite(signal))
+        if bad.size:
+            raise BadDataError(
+                f"{name}: {label} has {bad.size} non-finite value(s) (NaN or inf), first at sample {bad[0]}; "
+                "every sample must be a finite number"
+            )
+    return u, y
+
+
+def load_uy_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a CSV file with a header naming columns `u` and `y` (other columns ignored)."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as handle:
+            reader = csv.DictReader(handle)
+            header = reader.fieldnames or []
+            if "u" not in header or "y" not in header:
+                raise BadDataError(f"{path}: header is {header}; it must name the columns 'u' and 'y'")
+            u, y = [], []
+            for line, row in enumerate(reader, start=2):
+                u.append(_number(row["u"], path, line, "u"))
+                y.append(_number(row["y"], path, line, "y"))
+    except OSError as error:
+        raise BadDataError(f"{path}: cannot read ({error.strerror})") from None
+    return checked_signals(u, y, name=str(path))
+
+
+def _number(text: str | None, path: Path, line: int, column: str) -> float:
+    # A short row means the columns have different lengths; an empty cell is a NaN
+    # (checked_signals names it); a word is refused here.
+    if text is None:
+        raise BadDataError(f"{path}: line {line} has no {column} value: columns u and y have mismatched lengths")
+    if text.strip() == "":
+        return float("nan")
+    try:
+        return float(text)
+    except ValueError:
+        raise BadDataError(f"{path}: line {line}, column {column} is {text!r}, not a number") from None
