@@ -1,0 +1,81 @@
+"""Plain inputs for the reference solvers (LP optimum, ruckig): states and limits as floats.
+
+The references accept tuples, dicts or any object with the planner's attribute
+names (``theta, omega, tau`` for a state; ``u_max, u_min, tau_max, tau_min,
+w_max, w_min`` for limits), so they can check the planner without importing it.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from planner.errors import PlannerInputError
+
+LIMIT_NAMES = ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")
+STATE_NAMES = ("theta", "omega", "tau")
+
+
+class AxisState(NamedTuple):
+    """theta (rad, arm), omega (rad/s, arm), tau (Nm, motor)."""
+
+    theta: float
+    omega: float
+    tau: float
+
+
+class LimitValues(NamedTuple):
+    """u in Nm/s, tau in Nm (motor), w = omega in rad/s (arm); min may differ from -max."""
+
+    u_max: float
+    u_min: float
+    tau_max: float
+    tau_min: float
+    w_max: float
+    w_min: float
+
+    def scale(self, name: str) -> float:
+        """The magnitude a violation of u, tau or w is measured against: max(|min|, |max|)."""
+        return max(abs(getattr(self, name + "_max")), abs(getattr(self, name + "_min")))
+
+
+def _floats(value, names: tuple[str, ...], what: str) -> list[float]:
+    if isinstance(value, dict):
+        items = [value[n] for n in names]
+    elif all(hasattr(value, n) for n in names):
+        items = [getattr(value, n) for n in names]
+    else:
+        items = list(value)
+        if len(items) != len(names):
+            raise PlannerInputError(what, value, f"needs {len(names)} numbers {names}")
+    floats = [float(x) for x in items]
+    for name, x in zip(names, floats):
+        if not math.isfinite(x):
+            raise PlannerInputError(f"{what}.{name}", x, "must be a finite number")
+    return floats
+
+
+def as_state(value, what: str = "state") -> AxisState:
+    """A state from (theta, omega, tau), a dict or an object with those attributes."""
+    return AxisState(*_floats(value, STATE_NAMES, what))
+
+
+def as_limits(value, tau_ext: float | None = None) -> LimitValues:
+    """Limits from a 6-tuple in LIMIT_NAMES order, a dict or an object.
+
+    With tau_ext (Nm) given they are checked against thesis Eq. 2.34.
+    """
+    limits = LimitValues(*_floats(value, LIMIT_NAMES, "limits"))
+    if tau_ext is None:
+        return limits
+    rules = (
+        ("u_max", limits.u_max > 0, "must be > 0 Nm/s"),
+        ("u_min", limits.u_min < 0, "must be < 0 Nm/s"),
+        ("tau_max", limits.tau_max > -tau_ext, f"must be > -tau_ext = {-tau_ext} Nm"),
+        ("tau_min", limits.tau_min < -tau_ext, f"must be < -tau_ext = {-tau_ext} Nm"),
+        ("w_max", limits.w_max > 0, "must be > 0 rad/s"),
+        ("w_min", limits.w_min < 0, "must be < 0 rad/s"),
+    )
+    for name, ok, rule in rules:
+        if not ok:
+            raise PlannerInputError(name, getattr(limits, name), rule + " (thesis Eq. 2.34)")
+    return limits
