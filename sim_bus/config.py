@@ -1,0 +1,182 @@
+"""The true parameters of the simulated axes, from a YAML rig file or the IRB 340 defaults.
+
+A rig file holds the simulation under a top-level ``sim:`` key (the rest of the
+file belongs to the host side and is not read here), or is that section alone::
+
+    sim:
+      node_ids: [1, 2, 3, 4]
+      defaults: {coulomb_nm: 0.05}          # every axis, unless the axis says otherwise
+      axes:
+        4: {inertia_kg_m2: 0.0225}
+
+Every field of `AxisPlant` may appear in ``defaults`` and under each axis; a
+name that is not a field, or a value that breaks its rule, is a `SimConfigError`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from sim_bus.errors import SimConfigError
+
+
+@dataclass(frozen=True)
+class AxisPlant:
+    """One axis: the load behind the drive and the drive's own loops, as the simulation runs them.
+
+    Torques are motor-side (Nm at the motor shaft, as the drive reports them);
+    angles and speeds are arm-side (rad, rad/s). The axis obeys
+    omega' = gear * (tau + tau_ext(theta) - friction) / inertia (DESIGN.md, the axis model).
+    """
+
+    inertia_kg_m2: float = 0.22            # arm inertia, upper arm of the IRB 340 (thesis 4.3)
+    gear: float = 33.0                     # motor revolutions per arm revolution
+    tau_ext_nm: float = 0.0                # constant external torque (motor side)
+    gravity_nm: float = 0.0                # tau_ext(theta) += gravity_nm * cos(theta - gravity_angle_rad)
+    gravity_angle_rad: float = 0.0
+    coulomb_nm: float = 0.05               # Coulomb friction, mean (motor side)
+    coulomb_ripple_nm: float = 0.01        # its position-dependent part (thesis Fig. 4.1)
+    coulomb_ripple_period_rad: float = 2 * math.pi / 33   # one motor revolution
+    viscous_nm_per_rad_s: float = 0.002    # motor-side torque per arm speed
+    # current loop, torque reference -> motor torque: Eq. 4.11 with unit DC gain
+    current_zero_rad_s: float = 763.2
+    current_pole_1_rad_s: float = 284.3
+    current_pole_2_rad_s: float = 7383.0
+    motor_torque_constant_nm_per_a: float = 0.4884   # MOTOR_TORQ_CONST
+    pos_kv_per_s: float = 50.0             # POS_CTRL_KV at start-up
+    speed_kv_a_s_per_rad: float = 0.062    # SCTRL_KV (motor speed) at start-up
+    speed_tn_s: float = 0.03               # SCTRL_TN at start-up, 0 = no integral action
+    position_noise_inc: float = 0.0        # std of the coloured encoder noise, increments
+    torque_noise_nm: float = 0.0           # std of the coloured torque-measurement noise
+    noise_corner_hz: float = 500.0         # first-order colouring of both noises
+    holding_brake: bool = True             # power off holds the arm; False: it moves freely
+    initial_angle_rad: float = 0.0
+
+    @property
+    def current_gain_per_s(self) -> float:
+        """Gain K of K (s + z) / ((s + p1)(s + p2)) that makes the DC gain 1 (thesis' 2752 gives 1.0006)."""
+        return self.current_pole_1_rad_s * self.current_pole_2_rad_s / self.current_zero_rad_s
+
+    def tau_ext(self, theta_rad):
+        """External torque (motor side, Nm) at arm angle theta (rad); works on arrays."""
+        return self.tau_ext_nm + self.gravity_nm * np.cos(theta_rad - self.gravity_angle_rad)
+
+    def coulomb(self, theta_rad):
+        """Coulomb friction level (Nm, motor side) at arm angle theta."""
+        return self.coulomb_nm + self.coulomb_ripple_nm * np.sin(2 * math.pi * theta_rad / self.coulomb_ripple_period_rad)
+
+
+# field -> (rule text, check)
+_RULES = {
+    "inertia_kg_m2": ("must be > 0", lambda v: v > 0),
+    "gear": ("must be > 0", lambda v: v > 0),
+    "coulomb_nm": ("must be >= 0", lambda v: v >= 0),
+    "coulomb_ripple_nm": ("must be >= 0", lambda v: v >= 0),
+    "coulomb_ripple_period_rad": ("must be > 0", lambda v: v > 0),
+    "viscous_nm_per_rad_s": ("must be >= 0", lambda v: v >= 0),
+    "current_zero_rad_s": ("must be > 0", lambda v: v > 0),
+    "current_pole_1_rad_s": ("must be > 0", lambda v: v > 0),
+    "current_pole_2_rad_s": ("must be > 0", lambda v: v > 0),
+    "motor_torque_constant_nm_per_a": ("must be > 0", lambda v: v > 0),
+    "pos_kv_per_s": ("must be >= 0", lambda v: v >= 0),
+    "speed_kv_a_s_per_rad": ("must be >= 0", lambda v: v >= 0),
+    "speed_tn_s": ("must be >= 0", lambda v: v >= 0),
+    "position_noise_inc": ("must be >= 0", lambda v: v >= 0),
+    "torque_noise_nm": ("must be >= 0", lambda v: v >= 0),
+    "noise_corner_hz": ("must be > 0 and below the 5 kHz Nyquist frequency of the 0.1 ms plant",
+                        lambda v: 0 < v < 5000),
+}
+
+# IRB 340: three upper arms (0.22 kg m^2, thesis 4.3) and the middle rotational axis
+# (top arm 0.0141 + lower arm 0.0084 kg m^2, thesis 4.2).
+IRB340_AXES = {1: {}, 2: {}, 3: {}, 4: {"inertia_kg_m2": 0.0225}}
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """Node ids, one `AxisPlant` per node, and the seed of every random draw (noise, frame loss)."""
+
+    node_ids: tuple[int, ...] = (1, 2, 3, 4)
+    axes: dict[int, AxisPlant] = field(default_factory=dict)
+    seed: int = 0
+
+
+_FIELDS = {f.name: f for f in dataclasses.fields(AxisPlant)}
+
+
+def _axis(entries: dict, where: str) -> dict:
+    if not isinstance(entries, dict):
+        raise SimConfigError(where, entries, "must be a mapping of AxisPlant fields")
+    out = {}
+    for name, value in entries.items():
+        if name not in _FIELDS:
+            raise SimConfigError(f"{where}.{name}", value, f"no such field; known: {', '.join(_FIELDS)}")
+        if _FIELDS[name].type in ("bool", bool):
+            if not isinstance(value, bool):
+                raise SimConfigError(f"{where}.{name}", value, "must be true or false")
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise SimConfigError(f"{where}.{name}", value, "must be a finite number")
+            value = float(value)
+            rule = _RULES.get(name)
+            if rule and not rule[1](value):
+                raise SimConfigError(f"{where}.{name}", value, rule[0])
+        out[name] = value
+    return out
+
+
+def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigConfig:
+    """Read a rig file (path), a parsed mapping, or None for the IRB 340 defaults.
+
+    `node_ids`, when given, overrides the file's; nodes the file does not name get
+    the defaults (axes 1-4 of the IRB 340, others like an upper arm).
+    """
+    if source is None:
+        data = {}
+    elif isinstance(source, dict):
+        data = source
+    else:
+        path = Path(source)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except OSError as error:
+            raise SimConfigError("config", str(path), f"cannot be read: {error.strerror}") from None
+        except yaml.YAMLError as error:
+            raise SimConfigError("config", str(path), f"is not valid YAML: {error}") from None
+    if not isinstance(data, dict):
+        raise SimConfigError("config", data, "must be a mapping")
+    prefix = "sim"
+    if "sim" in data:
+        data = data["sim"] or {}
+    if not isinstance(data, dict):
+        raise SimConfigError(prefix, data, "must be a mapping")
+    known = {"node_ids", "defaults", "axes", "seed"}
+    for key in data:
+        if key not in known:
+            raise SimConfigError(f"{prefix}.{key}", data[key], f"no such field; known: {', '.join(sorted(known))}")
+    ids = node_ids if node_ids is not None else data.get("node_ids", (1, 2, 3, 4))
+    if (not isinstance(ids, (list, tuple)) or not ids
+            or not all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 127 for n in ids)
+            or len(set(ids)) != len(ids)):
+        raise SimConfigError(f"{prefix}.node_ids", ids, "must be a non-empty list of distinct node ids 1..127")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SimConfigError(f"{prefix}.seed", seed, "must be an integer >= 0")
+    defaults = _axis(data.get("defaults") or {}, f"{prefix}.defaults")
+    per_axis = data.get("axes") or {}
+    if not isinstance(per_axis, dict):
+        raise SimConfigError(f"{prefix}.axes", per_axis, "must be a mapping node id -> AxisPlant fields")
+    for node in per_axis:
+        if node not in ids:
+            raise SimConfigError(f"{prefix}.axes.{node}", per_axis[node], f"no such node; node_ids = {list(ids)}")
+    axes = {}
+    for node in ids:
+        entries = {**IRB340_AXES.get(node, {}), **defaults,
+                   **_axis(per_axis.get(node) or {}, f"{prefix}.axes.{node}")}
+        axes[node] = AxisPlant(**entries)
+    return RigConfig(node_ids=tuple(ids), axes=axes, seed=seed)
