@@ -60,3 +60,25 @@ def _number(text: str | None, path: Path, line: int, column: str) -> float:
         return float(text)
     except ValueError:
         raise BadDataError(f"{path}: line {line}, column {column} is {text!r}, not a number") from None
+
+
+def output_lead(u: np.ndarray, y: np.ndarray, order: int = 2, threshold: float = 0.1) -> int:
+    """1 if y[k] already responds to u[k] (a trace that samples the output at the end of the
+    input's step, as sim_bus's does), else 0.
+
+    A ZOH-sampled loop cannot respond within the same sample; an LS fit with an
+    extra regressor u[k+1] for y[k+1] shows such a trace by a leading input
+    coefficient above `threshold` of the sum of all input coefficients' magnitudes.
+    """
+    count = len(y) - order
+    columns = [y[order - 1 - i : order - 1 - i + count] for i in range(order)]
+    columns += [u[order - i : order - i + count] for i in range(order + 1)]
+    theta, *_ = np.linalg.lstsq(np.column_stack(columns), y[order:], rcond=None)
+    inputs = np.abs(theta[order:])
+    return int(inputs[0] > threshold * inputs.sum())
+
+
+def aligned(u: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """(u, y, lead) with y moved one sample later when output_lead finds the same-sample response."""
+    lead = output_lead(u, y)
+    return (u[lead:], y[: len(y) - lead], lead) if lead else (u, y, 0)

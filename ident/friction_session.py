@@ -1,0 +1,102 @@
+"""Friction-map session (thesis 4.4, Figs. 4.1-4.3).
+
+Constant-speed passes over an angle range at a low and a high speed; the
+torque the axis needs there, binned per 0.109 degree, is the friction map.
+The low-speed map becomes a feedforward table; a re-run with it applied
+shows how much of the torque disturbance is left to the feedback: the rms
+of torque demand minus feedforward over the constant-speed part.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ident.errors import ExperimentConfigError
+from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
+from ident.friction import BIN_WIDTH_RAD, FrictionMap, friction_map, rms
+from ident.motion import constant_speed_pass, smooth_move
+from ident.recording import RecordingWriter
+
+FRICTION_COLUMNS = TRACE_COLUMNS + ["tau_ff_nm"]
+
+
+@dataclass(frozen=True)
+class FrictionSettings:
+    start_rad: float = 0.0
+    end_rad: float = 0.2                          # two ripple periods of a 33:1 gear's motor turn
+    low_speed_rad_s: float = float(np.deg2rad(2.18))   # thesis Fig. 4.1
+    high_speed_rad_s: float = float(np.deg2rad(43.64))
+    run_up_rad: float = 0.01
+    sample_time_s: float = 4e-4
+    bin_width_rad: float = float(BIN_WIDTH_RAD)
+
+    def check(self) -> None:
+        if not self.end_rad != self.start_rad:
+            raise ExperimentConfigError("end_rad must differ from start_rad")
+        if not (0 < self.low_speed_rad_s < self.high_speed_rad_s):
+            raise ExperimentConfigError(
+                f"speeds {self.low_speed_rad_s}, {self.high_speed_rad_s} rad/s must satisfy 0 < low < high")
+        if not self.run_up_rad > 0:
+            raise ExperimentConfigError(f"run_up_rad is {self.run_up_rad}; it must be > 0")
+
+
+@dataclass(frozen=True)
+class FrictionPass:
+    """One constant-speed pass: its map and the rms torque left to the feedback (Nm)."""
+
+    name: str
+    friction: FrictionMap
+    feedback_rms_nm: float
+
+
+def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: float, feedforward: FrictionMap | None,
+             out_dir: str | Path, name: str) -> FrictionPass:
+    """Move to the run-up point, pass the range at constant speed (traced), stop; recorded as NAME.csv."""
+    angles, cruise = constant_speed_pass(settings.start_rad, settings.end_rad, speed_rad_s, settings.run_up_rad,
+                                         axis.cycle_s)
+    tau_ff = feedforward.feedforward(angles) if feedforward is not None else np.zeros(len(angles))
+    theta_now, _ = axis.state()
+    approach = smooth_move(theta_now, angles[0], 0.5, axis.cycle_s)
+    axis.follow(approach, np.full(len(approach), tau_ff[0]))
+    axis.follow(angles[: cruise.start], tau_ff[: cruise.start])
+    samples = int(round((cruise.stop - cruise.start) * axis.cycle_s / settings.sample_time_s))
+    axis.arm_trace(settings.sample_time_s, samples)
+    axis.follow(angles[cruise], tau_ff[cruise])
+    trace = axis.upload_trace()
+    axis.follow(angles[cruise.stop :], tau_ff[cruise.stop :])
+    trace["tau_ff_nm"] = feedforward.feedforward(trace["theta_rad"]) if feedforward is not None \
+        else np.zeros(len(trace["t_s"]))
+    meta = {**asdict(settings), "experiment": "friction", "speed_rad_s": speed_rad_s,
+            "feedforward": feedforward is not None}
+    with RecordingWriter(out_dir, name, FRICTION_COLUMNS, meta) as writer:
+        writer.append(trace)
+    # Measured torque = what the axis needs; torque demand minus feedforward = the feedback's share.
+    return FrictionPass(name, friction_map(trace["theta_rad"], trace["tau_nm"], trace["omega_rad_s"],
+                                           settings.bin_width_rad),
+                        rms(trace["tau_ref_nm"] - trace["tau_ff_nm"]))
+
+
+def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
+                 progress: Progress = no_progress) -> dict:
+    """Figs. 4.1-4.2: low and high speed without, then with the low-speed feedforward."""
+    settings.check()
+    passes = {}
+    plan = [("low", settings.low_speed_rad_s, False), ("high", settings.high_speed_rad_s, False),
+            ("low_ff", settings.low_speed_rad_s, True), ("high_ff", settings.high_speed_rad_s, True)]
+    for number, (name, speed, with_ff) in enumerate(plan):
+        table = passes["low"].friction if with_ff else None
+        passes[name] = run_pass(axis, settings, speed, table, out_dir, f"friction_{name}")
+        progress(number + 1, len(plan))
+    return passes
+
+
+def summary(passes: dict) -> dict:
+    """rms feedback torque per pass and the reduction the low-speed feedforward gives."""
+    return {
+        "feedback_rms_nm": {name: p.feedback_rms_nm for name, p in passes.items()},
+        "reduction_low": 1.0 - passes["low_ff"].feedback_rms_nm / passes["low"].feedback_rms_nm,
+        "reduction_high": 1.0 - passes["high_ff"].feedback_rms_nm / passes["high"].feedback_rms_nm,
+        "feedforward_table": passes["low"].friction.as_dict(),
+    }

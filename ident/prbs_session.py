@@ -1,0 +1,122 @@
+"""PRBS identification session (thesis 3.2, 4.5): excite, record, fit LS and IV, validate, choose.
+
+Excitation, Eq. 3.1 with an optional damping term:
+
+    tau_ref = tau_amp * prbs - k (theta - theta_rest) - d omega
+
+updated once per PRBS bit (hold 72 samples of 0.1 ms = 18 drive cycles), so
+the axis stays near theta_rest; d = 0 is Eq. 3.1 exactly. The drive's trace
+records torque reference and actual torque at 0.1 ms; those are u and y.
+As in the thesis: LS of orders 1..4 and 30 on record 1, IV of orders 1..3
+with instruments from the order-30 model on record 2, every model validated
+on record 3; the chosen model is the lowest-order IV model whose
+cross-correlation test passes.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ident.arx import fit_ls
+from ident.errors import ExperimentConfigError
+from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
+from ident.iv import INSTRUMENT_ORDER, fit_iv
+from ident.prbs import prbs_bits
+from ident.recording import RecordingWriter, read_recording
+from ident.signals import aligned, checked_signals
+from ident.report import model_dict, validation_dict
+from ident.validation import select_order, step_response, validate
+
+COMMAND_COLUMNS = ["t_s", "prbs", "tau_cmd_nm", "theta_rad", "omega_rad_s"]
+
+
+@dataclass(frozen=True)
+class PrbsSettings:
+    amplitude_nm: float = 0.5          # tau_amp (motor torque)
+    hold_samples: int = 72             # samples of sample_time_s per PRBS bit
+    sample_time_s: float = 1e-4        # trace sample time
+    samples: int = 20000               # per record (2 s at 0.1 ms)
+    records: int = 3                   # thesis: three series at 0.5 Nm
+    seed: int = 1                      # LFSR start state of record 1 (record i: seed + i - 1)
+    k_nm_per_rad: float = 5.0          # mean shift of Eq. 3.1
+    damping_nm_s_per_rad: float = 0.3  # 0 = Eq. 3.1 exactly
+    tau_limit_nm: float = 2.0          # the command is clipped to +-this
+
+    def checked(self, cycle_s: float) -> int:
+        """Drive cycles per PRBS bit, or ExperimentConfigError."""
+        if not self.amplitude_nm > 0 or not self.tau_limit_nm > self.amplitude_nm:
+            raise ExperimentConfigError(
+                f"amplitude_nm {self.amplitude_nm} must be > 0 and below tau_limit_nm {self.tau_limit_nm}")
+        if self.records < 2 or self.samples < 1000:
+            raise ExperimentConfigError(f"records {self.records} must be >= 2 and samples {self.samples} >= 1000")
+        if self.k_nm_per_rad < 0 or self.damping_nm_s_per_rad < 0:
+            raise ExperimentConfigError("k_nm_per_rad and damping_nm_s_per_rad must be >= 0")
+        cycles = self.hold_samples * self.sample_time_s / cycle_s
+        if self.hold_samples < 1 or abs(cycles - round(cycles)) > 1e-9 or round(cycles) < 1:
+            raise ExperimentConfigError(
+                f"hold_samples {self.hold_samples} x sample_time_s {self.sample_time_s} must be a whole number "
+                f"of drive cycles of {cycle_s} s")
+        return int(round(cycles))
+
+
+def record_prbs(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str | Path,
+                progress: Progress = no_progress) -> list[Path]:
+    """Run settings.records PRBS records; returns the trace CSV paths (columns TRACE_COLUMNS)."""
+    cycles_per_bit = settings.checked(axis.cycle_s)
+    bits_per_record = -(-settings.samples // settings.hold_samples) + 1
+    theta_rest, _ = axis.apply_torque(0.0, 1)
+    paths = []
+    for record in range(settings.records):
+        name = f"prbs_{record + 1}"
+        meta = {**asdict(settings), "experiment": "prbs", "record": record + 1, "theta_rest_rad": theta_rest}
+        bits = prbs_bits(bits_per_record, seed=settings.seed + record)
+        with RecordingWriter(out_dir, f"{name}_commands", COMMAND_COLUMNS, meta) as commands:
+            axis.arm_trace(settings.sample_time_s, settings.samples)
+            theta, omega = axis.apply_torque(0.0, 1)
+            for index, bit in enumerate(bits):
+                tau = settings.amplitude_nm * bit - settings.k_nm_per_rad * (theta - theta_rest) \
+                    - settings.damping_nm_s_per_rad * omega
+                tau = float(np.clip(tau, -settings.tau_limit_nm, settings.tau_limit_nm))
+                t = (1 + index * cycles_per_bit) * axis.cycle_s
+                commands.append({"t_s": t, "prbs": bit, "tau_cmd_nm": tau, "theta_rad": theta, "omega_rad_s": omega})
+                theta, omega = axis.apply_torque(tau, cycles_per_bit)
+                progress(record * bits_per_record + index + 1, settings.records * bits_per_record)
+            trace = axis.upload_trace()
+        axis.apply_torque(0.0, 1)
+        with RecordingWriter(out_dir, name, TRACE_COLUMNS, meta) as writer:
+            writer.append(trace)
+        paths.append(writer.csv_path)
+    return paths
+
+
+def io_of(path: str | Path) -> tuple[np.ndarray, np.ndarray, int]:
+    """(u, y, lead) = (torque reference, actual torque, Nm) of a trace recording, aligned so
+    that y[k] is the torque at the start of u[k]'s sample (see signals.output_lead)."""
+    data, _ = read_recording(path)
+    return aligned(*checked_signals(data["tau_ref_nm"], data["tau_nm"], str(path)))
+
+
+def fit_prbs(paths: list[Path], h: float, ls_orders=(1, 2, 3, 4, INSTRUMENT_ORDER), iv_orders=(1, 2, 3)):
+    """The thesis' fits on records 1 and 2, validated on the last record.
+
+    Returns (JSON-ready report, every Validation, the chosen Validation).
+    """
+    (u1, y1, lead), (u2, y2, _), (uv, yv, _) = io_of(paths[0]), io_of(paths[1]), io_of(paths[-1])
+    models = [fit_ls(u1, y1, order) for order in ls_orders]
+    models += [fit_iv(u1, y1, order, u2, y2) for order in iv_orders]
+    validations = [validate(model, uv, yv) for model in models]
+    chosen = select_order([v for v in validations if v.model.method == "iv"], level="99")
+    report = {"h": h, "records": [str(p) for p in paths], "output_lead_samples": lead, "models": []}
+    for validation in validations:
+        entry = model_dict(validation.model, h)
+        entry["tests"] = validation_dict(validation)
+        report["models"].append(entry)
+    report["chosen"] = {"method": chosen.model.method, "order": chosen.model.order}
+    return report, validations, chosen
+
+
+def step_responses(validations, samples: int = 200) -> dict:
+    """Unit-step responses (Fig. 4.8) of every model, by 'method order'."""
+    return {f"{v.model.method} {v.model.order}": step_response(v.model, samples) for v in validations}
