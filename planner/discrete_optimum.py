@@ -322,6 +322,18 @@ def _feasible_input(s: AxisState, f: AxisState, lim: LimitValues, k: float, c: f
     raise RuntimeError(f"omega cuts did not converge at N = {n} samples in {MAX_CUT_ROUNDS} rounds")
 
 
+def input_for_samples(start, finish, limits, k: float, c: float, h: float, n: int,
+                      mode: str = "exact") -> np.ndarray | None:
+    """A ZOH input (n,) Nm/s reaching finish in exactly n samples within the limits, or None if there is none.
+
+    Arguments as for `discrete_optimum`; mode "outer", "inner" or "exact" as
+    in `_feasible_input` (None from "outer" or "exact" proves infeasibility).
+    """
+    s, f, lim = as_state(start, "start"), as_state(finish, "finish"), as_limits(limits, c)
+    solution = _feasible_input(s, f, lim, k, c, h, n, mode)
+    return None if solution is None else solution[0]
+
+
 def _first_feasible(n_lo: int, n_max: int, monotone: bool, solve):
     """(N, solve(N)) for the least N in [n_lo, n_max] whose solve is not None, or None.
 
