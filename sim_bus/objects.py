@@ -89,9 +89,8 @@ class ObjectStore:
 
 
 def _fixed_size(var: ODVariable) -> int | None:
-    if var.data_type in datatypes.DATA_TYPES:
-        return None
-    return len(var.encode_raw(0.0 if var.data_type in datatypes.FLOAT_TYPES else 0))
+    layout = ODVariable.STRUCT_TYPES.get(var.data_type)
+    return None if layout is None else layout.size
 
 
 def _default(var: ODVariable):
