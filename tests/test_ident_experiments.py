@@ -1,0 +1,138 @@
+"""ident experiments on the simulated rig's physics (sim_bus.plant, without the bus):
+Must-show 2 (PRBS -> IV recovers the current loop, LS biased and flagged) and 3
+(oscillation inertia within 2 %, friction feedforward -50 % at low speed)."""
+import json
+
+import numpy as np
+import pytest
+
+from ident.d2c import d2c_zoh
+from ident.friction_session import FrictionSettings, run_friction, summary as friction_summary
+from ident.model_file import IdentifiedAxis, read_axis_model, write_axis_model
+from ident.oscillation_session import OscillationSettings, run_oscillation, summary as oscillation_summary
+from ident.prbs_session import PrbsSettings, fit_prbs, record_prbs
+from ident.recording import read_recording
+from sim_bus import plant as sim
+from sim_bus.config import AxisPlant
+
+# Coloured measurement noise: first-order, 100 Hz corner (sim_bus AxisPlant).
+NOISY = dict(torque_noise_nm=0.02, noise_corner_hz=100.0)
+
+
+class PlantAxis:
+    """ExperimentAxis on sim_bus's plant model directly (no bus): the physics of the simulated rig."""
+    cycle_s = sim.CYCLE_S
+    def __init__(self, axis_plant, seed=0, tau_max_nm=3.0):
+        self.plant = axis_plant
+        self.gear = axis_plant.gear
+        self.bank = sim.PlantBank([axis_plant])
+        self.bank.set_gains(0, axis_plant.pos_kv_per_s, axis_plant.speed_kv_a_s_per_rad, axis_plant.speed_tn_s)
+        self.bank.cmd[0, sim.C_ACTIVE] = 1.0
+        self.bank.cmd[0, sim.C_TMAX] = tau_max_nm
+        self.rng = np.random.default_rng(seed)
+        self.trace = None
+        self.steps = 0
+    def _cycle(self):
+        self.bank.run_cycle(self.rng)
+        self.steps += sim.STEPS_PER_CYCLE
+        if self.trace is not None:
+            every, rows = self.trace["every"], self.trace["rows"]
+            out = self.bank.out[0]
+            for k in range(sim.STEPS_PER_CYCLE):
+                n = self.steps - sim.STEPS_PER_CYCLE + k - self.trace["start"]
+                if n % every == 0 and len(rows) < self.trace["samples"]:
+                    rows.append((n * sim.STEP_S, out[k, sim.O_POS] / self.bank.par[0, sim.P_INC],
+                                 out[k, sim.O_VEL] / self.bank.par[0, sim.P_INC], out[k, sim.O_TREF], out[k, sim.O_TACT]))
+    def arm_trace(self, sample_time_s, samples):
+        self.trace = {"every": int(round(sample_time_s / sim.STEP_S)), "rows": [], "start": self.steps, "samples": samples}
+    def upload_trace(self):
+        rows = np.array(self.trace["rows"]); self.trace = None
+        return dict(zip(["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"], rows.T))
+    def state(self):
+        out = self.bank.out[0, -1]
+        return out[sim.O_POS] / self.bank.par[0, sim.P_INC], out[sim.O_VEL] / self.bank.par[0, sim.P_INC]
+    def apply_torque(self, tau_nm, cycles):
+        self.bank.cmd[0, sim.C_MODE] = sim.TORQUE
+        self.bank.cmd[0, sim.C_TCMD] = tau_nm
+        for _ in range(cycles):
+            self._cycle()
+        return self.state()
+    def follow(self, theta_rad, tau_ff_nm):
+        self.bank.cmd[0, sim.C_MODE] = sim.POSITION
+        speeds = np.diff(theta_rad, prepend=theta_rad[0]) / self.cycle_s
+        for theta, speed, tau in zip(theta_rad, speeds, tau_ff_nm):
+            self.bank.cmd[0, sim.C_TARGET] = theta
+            self.bank.cmd[0, sim.C_VFF] = speed
+            self.bank.cmd[0, sim.C_TFF] = tau
+            self._cycle()
+    def release(self, cycles):
+        self.bank.cmd[0, sim.C_MODE] = sim.OFF
+        for _ in range(cycles):
+            self._cycle()
+
+
+def continuous_poles(entry):
+    return np.sort(np.real(d2c_zoh(entry["b"], entry["a"], 1e-4).poles))
+
+
+def model_entry(report, method, order):
+    return next(m for m in report["models"] if m["method"] == method and m["order"] == order)
+
+
+def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path):
+    plant = AxisPlant(holding_brake=False, **NOISY)
+    paths = record_prbs(PlantAxis(plant, seed=3), PrbsSettings(), tmp_path)
+    report, _, _ = fit_prbs(paths, 1e-4)
+    truth = np.array([-plant.current_pole_2_rad_s, -plant.current_pole_1_rad_s])
+    iv, ls = model_entry(report, "iv", 2), model_entry(report, "ls", 2)
+    assert continuous_poles(iv) == pytest.approx(truth, rel=0.03)
+    assert np.max(np.abs(continuous_poles(ls) / truth - 1)) > 0.10
+    assert iv["tests"]["crosscorr_pass_99"] and not ls["tests"]["crosscorr_pass_99"]
+    assert report["chosen"] == {"method": "iv", "order": 2}
+    data, sidecar = read_recording(paths[0])
+    assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 20000
+    assert np.ptp(data["theta_rad"]) < 0.3  # Eq. 3.1's mean shift kept the arm near rest
+
+
+def test_oscillation_session_gives_the_simulated_inertia(tmp_path):
+    plant = AxisPlant(**NOISY)
+    axis = PlantAxis(plant, seed=4)
+    results = run_oscillation(axis, OscillationSettings(), tmp_path)
+    assert oscillation_summary(results)["inertia_kg_m2"] == pytest.approx(plant.inertia_kg_m2, rel=0.02)
+    assert len(results) == 3 and (tmp_path / "oscillation_10hz.csv").exists()
+
+
+def test_low_speed_friction_feedforward_halves_the_torque_disturbance(tmp_path):
+    axis = PlantAxis(AxisPlant(**NOISY), seed=5)
+    passes = run_friction(axis, FrictionSettings(), tmp_path)
+    result = friction_summary(passes)
+    assert result["reduction_low"] >= 0.5
+    table = passes["low"].friction
+    # 0.109 degree bins over 0.2 rad, the ripple of the simulated Coulomb friction in them
+    assert len(table.theta_rad) > 100 and np.ptp(table.mean_nm) > 0.01
+
+
+def test_recording_survives_an_interrupted_experiment(tmp_path):
+    class Interrupting(PlantAxis):
+        calls = 0
+
+        def apply_torque(self, tau_nm, cycles):
+            self.calls += 1
+            if self.calls == 50:
+                raise KeyboardInterrupt
+            return super().apply_torque(tau_nm, cycles)
+
+    with pytest.raises(KeyboardInterrupt):
+        record_prbs(Interrupting(AxisPlant(), seed=1), PrbsSettings(), tmp_path)
+    data, sidecar = read_recording(tmp_path / "prbs_1_commands.csv")
+    assert sidecar["status"] == "interrupted: KeyboardInterrupt"
+    # calls 1-2 settle at rest; bits 0..47 were commanded (and written) before call 50 broke off
+    assert len(data["tau_cmd_nm"]) == 48
+
+
+def test_axis_model_file_holds_what_identification_found(tmp_path):
+    path = write_axis_model(tmp_path / "axis1.yaml", IdentifiedAxis(inertia=0.2203, tau_ext=0.01,
+                                                                 identified={"inertia": "oscillation 10 Hz"}))
+    data = read_axis_model(path)
+    assert data["inertia"] == 0.2203 and data["gear"] == 33.0 and data["h"] == 0.0004
+    assert json.loads(json.dumps(data))["identified"]["inertia"] == "oscillation 10 Hz"
