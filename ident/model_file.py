@@ -36,6 +36,7 @@ from ident.errors import BadDataError
 from ident.friction import FrictionMap
 
 PLANNER_H_S = 4e-4
+HEADER = "# axis model identified by axisrig ident (SI units: kg m^2 at the arm, Nm at the motor, s)\n"
 
 
 @dataclass(frozen=True)
@@ -62,16 +63,10 @@ class IdentifiedAxis:
     identified: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        data = {
-            "inertia": _quantity("inertia", self.inertia, positive=True),
-            "gear": _positive("gear", self.gear),
-            "tau_ext": _quantity("tau_ext", self.tau_ext, positive=False),
-            "h": _positive("h", self.h),
-        }
-        if self.friction is not None:
-            data["friction"] = self.friction.as_dict()
-        if self.current_loop is not None:
-            data["current_loop"] = self.current_loop
+        data = {name: _field_value(name, getattr(self, name)) for name in ("inertia", "gear", "tau_ext", "h")}
+        for name in ("friction", "current_loop"):
+            if getattr(self, name) is not None:
+                data[name] = _field_value(name, getattr(self, name))
         if self.identified:
             data["identified"] = self.identified
         return data
@@ -130,17 +125,43 @@ def write_whole(path: str | Path, text: str) -> Path:
 
 def write_axis_model(path: str | Path, axis: IdentifiedAxis) -> Path:
     """Write the axis-model YAML (whole or not at all)."""
-    text = "# axis model identified by axisrig ident (SI units: kg m^2 at the arm, Nm at the motor, s)\n"
-    text += yaml.safe_dump(_plain(axis.as_dict()), sort_keys=False)
-    return write_whole(path, text)
+    return write_whole(path, HEADER + yaml.safe_dump(_plain(axis.as_dict()), sort_keys=False))
+
+
+def _field_value(name: str, value):
+    """A field of the file as YAML-ready data, checked like IdentifiedAxis' fields."""
+    if name in ("inertia", "tau_ext"):
+        return _quantity(name, value, positive=(name == "inertia"))
+    if name in ("gear", "h"):
+        return _positive(name, value)
+    if name == "friction":
+        return value.as_dict()
+    if name == "current_loop":
+        return dict(value)
+    raise BadDataError(f"axis model: no field {name!r} (known: inertia, gear, tau_ext, h, friction, current_loop)")
+
+
+def update_axis_model(path: str | Path, identified: dict | None = None, **fields) -> Path:
+    """Set some fields of the axis-model file at path and keep the others (a new file gets gear 33
+    and h 0.4 ms, the rig's; inertia and tau_ext only once identified, the planner's defaults otherwise).
+
+    fields: inertia, tau_ext (number or AxisTable), gear, h, friction (FrictionMap), current_loop (dict);
+    identified: notes on how, merged into the file's `identified`.
+    """
+    path = Path(path)
+    data = read_axis_model(path) if path.exists() else {"gear": 33.0, "h": PLANNER_H_S}
+    for name, value in fields.items():
+        data[name] = _field_value(name, value)
+    data["identified"] = {**data.get("identified", {}), **(identified or {})}
+    return write_whole(path, HEADER + yaml.safe_dump(_plain(data), sort_keys=False))
 
 
 def read_axis_model(path: str | Path) -> dict:
-    """The mapping of an axis-model file (checked for the planner's keys)."""
+    """The mapping of an axis-model file (planner.model_file.load_model checks it for planning)."""
     try:
         data = yaml.safe_load(Path(path).read_text())
     except OSError as error:
         raise BadDataError(f"{path}: cannot read ({error.strerror})") from None
-    if not isinstance(data, dict) or not {"inertia", "gear", "tau_ext", "h"} <= set(data):
-        raise BadDataError(f"{path}: an axis model needs the keys inertia, gear, tau_ext and h")
+    if not isinstance(data, dict):
+        raise BadDataError(f"{path}: an axis model file holds a mapping (inertia, gear, tau_ext, h, ...)")
     return data
