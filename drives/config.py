@@ -13,7 +13,7 @@ Example (all fields but `axes` have defaults)::
     axes:
       - node_id: 1
         gear: 33
-        inertia: 0.1                # or model_file: axis1-model.yaml (an identified model)
+        inertia: 0.22               # kg m^2; or model_file: axis1-model.yaml (an identified model)
         limits: {u_max: 100, tau_max: 0.5, omega_max: 2.0, position_min: -1.0, position_max: 1.0}
 """
 from __future__ import annotations
@@ -23,6 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from planner.errors import PlannerInputError
+from planner.model import AxisModel, Limits
+from planner.model_file import load_model
 
 from drives.errors import ConfigError
 
@@ -60,10 +63,23 @@ class AxisConfig:
     node_id: int
     name: str
     gear: float = 33.0
-    inertia: float = 0.1           # kg m^2 at the arm
+    inertia: float = 0.22          # kg m^2 at the arm (IRB 340 upper arm, thesis 4.3)
     tau_ext: float = 0.0           # Nm at the motor
-    model_file: Path | None = None  # identified axis model the inertia and tau_ext came from
+    model_file: Path | None = None  # an identified axis model (planner/model_file.py), instead of inertia/tau_ext
+    file_model: AxisModel | None = None
     limits: AxisLimits = field(default_factory=AxisLimits)
+
+    @property
+    def model(self) -> AxisModel:
+        """The planner's model of this axis (inertia and tau_ext may vary with theta in a model file)."""
+        if self.file_model is not None:
+            return self.file_model
+        return AxisModel(inertia=self.inertia, gear=self.gear, tau_ext=self.tau_ext, h=DRIVE_CYCLE_S)
+
+    @property
+    def planner_limits(self) -> Limits:
+        lim = self.limits
+        return Limits(lim.u_max, lim.u_min, lim.tau_max, lim.tau_min, lim.omega_max, lim.omega_min)
 
 
 @dataclass(frozen=True)
@@ -101,11 +117,16 @@ class RigConfig:
         raise ConfigError("node", node_id, f"not in the rig's axes {self.node_ids}")
 
 
+# The IRB 340's axes (thesis 4.2, 4.3): three upper arms, and the middle rotational axis on node 4.
+IRB340_INERTIA = {1: 0.22, 2: 0.22, 3: 0.22, 4: 0.0225}
+
+
 def default_config(node_ids=(1, 2, 3, 4), channel: str = "axisrig-sim") -> RigConfig:
-    """The default rig: four axes of the thesis (gear 33, I = 0.1 kg m^2) on a virtual bus."""
+    """The default rig: the IRB 340's four axes (gear 33) on a virtual bus, thesis limits."""
     return RigConfig(
         bus=BusConfig(channel=channel),
-        axes=tuple(AxisConfig(node_id=n, name=f"axis{n}") for n in node_ids),
+        axes=tuple(AxisConfig(node_id=n, name=f"axis{n}", inertia=IRB340_INERTIA.get(n, AxisConfig.inertia))
+                   for n in node_ids),
     )
 
 
@@ -126,6 +147,7 @@ def load_config(path: str | Path) -> RigConfig:
 def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
     """Check a configuration given as plain data (the parsed YAML)."""
     top = _Mapping(data, "config")
+    top.read.add("sim")   # a rig file may carry the simulation's section too (sim_bus reads it)
     bus_data = top.mapping("bus")
     bus = BusConfig(
         interface=bus_data.string("interface", BusConfig.interface),
@@ -171,11 +193,9 @@ def _axis(data, where: str, base_dir: Path) -> AxisConfig:
     model_file = m.path("model_file", base_dir, None)
     if model_file is not None and ("inertia" in m.data or "tau_ext" in m.data):
         raise ConfigError(f"{where}.model_file", str(model_file), "give either model_file or inertia/tau_ext, not both")
-    if model_file is not None:
-        inertia, tau_ext = _model_file(model_file, f"{where}.model_file")
-    else:
-        inertia = m.number("inertia", AxisConfig.inertia, 1e-6, 1e3)
-        tau_ext = m.number("tau_ext", AxisConfig.tau_ext, -1e3, 1e3)
+    inertia = m.number("inertia", AxisConfig.inertia, 1e-6, 1e3)
+    tau_ext = m.number("tau_ext", AxisConfig.tau_ext, -1e3, 1e3)
+    file_model = None if model_file is None else _model_file(model_file, f"{where}.model_file")
     lim = m.mapping("limits")
     d = AxisLimits()
     u_max = lim.number("u_max", d.u_max, 0.0, math.inf, open_low=True)
@@ -195,29 +215,30 @@ def _axis(data, where: str, base_dir: Path) -> AxisConfig:
     if limits.position_max <= limits.position_min:
         raise ConfigError(f"{where}.limits.position_max", limits.position_max,
                           f"must be > position_min = {limits.position_min} rad")
+    gear = m.number("gear", AxisConfig.gear, 0.0, 1e4, open_low=True)
+    if file_model is not None and file_model.gear != gear:
+        raise ConfigError(f"{where}.gear", gear, f"differs from the model file's gear {file_model.gear:g}")
     axis = AxisConfig(
         node_id=node_id,
         name=m.string("name", f"axis{node_id}"),
-        gear=m.number("gear", AxisConfig.gear, 0.0, 1e4, open_low=True),
+        gear=gear,
         inertia=inertia,
         tau_ext=tau_ext,
         model_file=model_file,
+        file_model=file_model,
         limits=limits,
     )
     m.no_others()
     return axis
 
 
-def _model_file(path: Path, where: str) -> tuple[float, float]:
-    """Inertia (kg m^2) and tau_ext (Nm) from an identified axis-model file (YAML or JSON mapping)."""
+def _model_file(path: Path, where: str):
+    """The planner's AxisModel from an identified axis-model file (planner/model_file.py's format)."""
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ConfigError(where, str(path), f"cannot be read ({error.strerror})") from None
-    except yaml.YAMLError:
-        raise ConfigError(where, str(path), "is not valid YAML/JSON") from None
-    m = _Mapping(data, f"{where} {path.name}")
-    return m.number("inertia", None, 1e-6, 1e3), m.number("tau_ext", 0.0, -1e3, 1e3)
+        model, _ = load_model(str(path))
+    except PlannerInputError as error:
+        raise ConfigError(where, str(path), str(error)) from None
+    return model
 
 
 class _Mapping:

@@ -155,9 +155,8 @@ class ParameterTable:
                 self._add(normalise(obj.name), obj)
             elif isinstance(obj, (ODRecord, ODArray)):
                 for sub in obj.values():
-                    if sub.subindex != 0:
-                        self._add(f"{normalise(obj.name)}.{normalise(sub.name)}", sub)
-                        sub_names.setdefault(normalise(sub.name), []).append(sub)
+                    self._add(f"{normalise(obj.name)}.{normalise(sub.name)}", sub)
+                    sub_names.setdefault(normalise(sub.name), []).append(sub)
         # A sub-object's own name works alone when no other object has it (`buffer_level`).
         for name, subs in sub_names.items():
             if len(subs) == 1 and name not in self.by_name:

@@ -1,0 +1,174 @@
+"""All drives of one bus: start-up, the SYNC producer, streaming, orderly shutdown.
+
+    with Rig.open(load_config("rig.yaml")) as rig:
+        result = rig.stream({1: trajectory})
+
+Start-up: connect python-can, check every node answers (an error names the
+one that does not), pre-operational, PDO mapping, mode 8, communication cycle,
+the drives' scaling, operational. Shutdown: disable every axis, NMT stop, disconnect.
+"""
+from __future__ import annotations
+
+import time
+
+import can
+import canopen
+
+from drives import cia402
+from drives.bus_load import BusLoad, stream_load
+from drives.config import DRIVE_CYCLE_S, RigConfig
+from drives.drive import RPDO1_SETPOINTS, RPDO3_STREAM_START, TPDO1_FLOW, TPDO2_ACTUALS, Drive
+from drives.errors import ConfigError, DrivesError
+from drives.scaling import Scaling
+from drives.sync_clock import LockstepSync, RealtimeSync
+
+CSP_MODE = 8
+HEARTBEAT_OPERATIONAL = b"\x05"
+
+
+class Rig:
+    """The host side of one bus. Use `Rig.open(config)` as a context manager."""
+
+    def __init__(self, config: RigConfig, network: canopen.Network, realtime: bool):
+        self.config = config
+        self.network = network
+        self.realtime = realtime
+        sync_type = RealtimeSync if realtime else LockstepSync
+        self.sync = sync_type(network, config.sync_period_s)
+        self.drives: dict[int, Drive] = {
+            axis.node_id: Drive(network, axis.node_id, config.eds, config.timeouts, self.tick)
+            for axis in config.axes
+        }
+        self.scalings: dict[int, Scaling] = {}
+        self._heartbeat_task = None
+
+    @classmethod
+    def open(cls, config: RigConfig, realtime: bool = False, configure: bool = True) -> "Rig":
+        """Connect and start up every drive of `config`; `realtime` = SYNC on the wall clock.
+
+        `configure=False` only connects and checks the nodes answer (for reading and
+        writing parameters without touching modes and mappings).
+        """
+        network = canopen.Network()
+        bus = config.bus
+        try:
+            network.connect(interface=bus.interface, channel=bus.channel, bitrate=bus.bitrate)
+        except (can.CanError, OSError, ValueError, ImportError) as error:
+            raise ConfigError("config.bus", f"{bus.interface}:{bus.channel}", f"cannot be opened ({error})") from None
+        rig = cls(config, network, realtime)
+        try:
+            rig._start(configure)
+        except BaseException:
+            rig._disconnect()
+            raise
+        return rig
+
+    def __enter__(self) -> "Rig":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def drive(self, node_id: int) -> Drive:
+        if node_id not in self.drives:
+            raise ConfigError("node", node_id, f"not in the rig's axes {sorted(self.drives)}")
+        return self.drives[node_id]
+
+    def tick(self) -> None:
+        """Let time pass while waiting: one SYNC in lockstep (simulated time moves only with SYNC),
+        one SYNC period of sleep in real time (the SYNC thread runs)."""
+        self.sync.send()
+
+    def _start(self, configure: bool) -> None:
+        for drive in self.drives.values():
+            drive.check_present()
+        for node_id, drive in self.drives.items():
+            self.scalings[node_id] = drive.scaling()
+            gear = self.config.axis(node_id).gear
+            if abs(self.scalings[node_id].gear - gear) > 1e-9 * gear:
+                raise ConfigError(f"config.axes[node {node_id}].gear", gear,
+                                  f"differs from the drive's gear ratio 0x6091 = {self.scalings[node_id].gear:g}")
+        if not configure:
+            return
+        for drive in self.drives.values():
+            drive.nmt("PRE-OPERATIONAL")
+        for drive in self.drives.values():
+            if drive.state() == cia402.State.OPERATION_ENABLED:
+                drive.disable()   # PDO mapping and the cycle period are changed at rest
+            for pdo in (RPDO1_SETPOINTS, RPDO3_STREAM_START):
+                drive.configure_pdo(pdo)
+            for pdo in (TPDO1_FLOW, TPDO2_ACTUALS):
+                drive.configure_pdo(pdo, transmission_type=self.config.monitor_every_syncs)
+            drive.write_at(0x1006, 0, int(round(self.config.sync_period_s * 1e6)))
+            drive.set_mode(CSP_MODE)
+        for drive in self.drives.values():
+            drive.nmt("OPERATIONAL")
+        self.sync.reset_count()   # the drives' TPDO SYNC counters restarted with the mapping
+        if self.realtime:
+            self.sync.start()
+        period = self.config.heartbeat_period_s
+        self._heartbeat_task = self.network.send_periodic(0x700 + self.config.host_node_id, HEARTBEAT_OPERATIONAL, period)
+
+    def bus_load(self, axes: int | None = None) -> BusLoad:
+        """Worst-case load of a stream to `axes` drives (default: all) with this configuration."""
+        c = self.config
+        return stream_load(c.bus.bitrate, len(self.drives) if axes is None else axes, c.sync_period_s,
+                           c.monitor_every_syncs, c.heartbeat_period_s, drive_cycle_s=DRIVE_CYCLE_S,
+                           heartbeat_producers=len(self.drives) + 1)
+
+    def stream(self, trajectories, options=None):
+        """Stream trajectories ({node_id: Trajectory} or a list in axis order); returns a `StreamResult`."""
+        from drives.stream import StreamOptions, run_stream
+
+        return run_stream(self, trajectories, options or StreamOptions())
+
+    def enable_all(self) -> None:
+        for drive in self.drives.values():
+            drive.enable()
+
+    def stop_all(self, quick: bool = True) -> list[str]:
+        """Quick stop (if asked) and disable every axis; returns what failed, never raises."""
+        problems = []
+        for node_id, drive in self.drives.items():
+            try:
+                state = drive.state()
+                if quick and state == cia402.State.OPERATION_ENABLED:
+                    drive.quick_stop()
+            except DrivesError as error:
+                problems.append(str(error))
+        if quick:
+            self.settle(0.2)
+        for node_id, drive in self.drives.items():
+            try:
+                if drive.state() not in (cia402.State.FAULT, cia402.State.SWITCH_ON_DISABLED):
+                    drive.disable()
+            except DrivesError as error:
+                problems.append(str(error))
+        return problems
+
+    def settle(self, seconds: float) -> None:
+        """Let `seconds` of drive time pass (lockstep: that many SYNCs)."""
+        if self.realtime:
+            time.sleep(seconds)
+        else:
+            for _ in range(int(round(seconds / self.config.sync_period_s))):
+                self.sync.send()
+
+    def close(self) -> None:
+        """Orderly shutdown: disable every axis, NMT stop, disconnect."""
+        try:
+            if self.network.bus is not None:
+                self.stop_all(quick=False)
+                for drive in self.drives.values():
+                    drive.nmt("STOPPED")
+        finally:
+            self._disconnect()
+
+    def _disconnect(self) -> None:
+        if self._heartbeat_task is not None:
+            self._heartbeat_task.stop()
+            self._heartbeat_task = None
+        if isinstance(self.sync, RealtimeSync):
+            self.sync.stop()
+        if self.network.bus is not None:
+            self.network.disconnect()

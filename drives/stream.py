@@ -1,0 +1,515 @@
+"""Streaming trajectories: setpoints ahead into the drives' buffers, flow control, safe stop.
+
+The sequence is drives/PROTOCOL.md's "host's sequence for one stream": check
+everything first (limits, bus load; nothing is sent to a drive before), enable,
+prefill the buffers to the target depth, start every axis on the same SYNC
+(RPDO3), then per SYNC one frame of two setpoints per axis, more to catch up.
+The host counts what it sent and what the drives consumed (lockstep: 2 per SYNC;
+real time: the drives' own 0.4 ms clock since the start SYNC) and checks it
+against the TPDO reports every 50th SYNC. After the move it uploads the drives'
+traces: the full-rate actual values.
+
+Stops: a fault or EMCY of any drive, a node whose reports stop coming, or
+SIGINT quick-stops and disables every axis; what was recorded is kept
+(the monitoring CSV is written as it comes, the traces are uploaded after the stop).
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from planner.trajectory import write_whole
+
+from drives import cia402
+from drives.bus_load import check_bus_load
+from drives.config import DRIVE_CYCLE_S
+from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
+from drives.monitor import Monitor, Report
+from drives.setpoints import SETPOINTS_PER_FRAME, AxisSetpoints, axis_setpoints, check_trajectory, stream_cycles
+from drives.sync_clock import Jitter
+
+STREAM_IDLE, STREAM_RUN, STREAM_END = 0, 1, 2
+TRACE_TICK_S = 1e-4
+TRACE_MAX_SAMPLES = 100_000
+# Trace signal codes of PROTOCOL.md, SI units.
+TRACE_SIGNALS = {1: "position_rad", 2: "velocity_rad_s", 3: "torque_reference_nm", 4: "torque_actual_nm",
+                 5: "current_a", 6: "position_demand_rad", 7: "following_error_rad", 8: "torque_offset_nm"}
+FULL_TRACE = (1, 6, 7, 3, 4, 8)
+STOP_SETTLE_S = 0.2
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+@dataclass
+class StreamOptions:
+    """How to stream; defaults from the rig configuration where it has them."""
+
+    feedforward: bool = True
+    torque_lead_s: float | None = None             # None: the drive's current-loop delay (ICTRL_MODEL)
+    buffer_target_setpoints: int | None = None     # default: config.buffer_target_setpoints
+    settle_s: float = 0.1                          # drive time recorded after the last setpoint (s)
+    trace_signals: tuple[int, ...] | None = FULL_TRACE   # None: no trace upload
+    record_dir: Path | None = None                 # monitor.csv as it comes, traces after the move
+    stop_sending_after_s: float | None = None      # fault drill: the host stops sending setpoints (keeps SYNC)
+    on_progress: Callable[[float], None] | None = None   # fraction of the stream done, at every report
+    log: Callable[[str], None] = _stderr
+    handle_sigint: bool = True
+
+
+@dataclass
+class AxisOutcome:
+    """One axis after the stream."""
+
+    node_id: int
+    commanded: AxisSetpoints
+    final_target_increments: int
+    final_actual_increments: int
+    underruns: int
+    setpoints_sent: int
+    setpoints_received: int
+    max_following_error_rad: float
+    rms_following_error_rad: float
+    trace_time_s: np.ndarray | None = None
+    trace: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class StreamResult:
+    """What `Rig.stream` reports; `summary()` is the `axisrig stream --json` object."""
+
+    cycles: int
+    missed_cycles: int
+    late_cycles: int
+    underruns: int
+    lost_setpoints: int
+    max_following_error_rad: float
+    rms_following_error_rad: float
+    bus_load: float
+    bus_load_summary: str
+    duration_s: float
+    stopped_by: str | None
+    realtime: bool
+    jitter: Jitter | None
+    min_buffer_level: int
+    buffer_target_setpoints: int
+    max_topup_gap_s: float
+    axes: dict[int, AxisOutcome]
+    reports: list[Report]
+
+    @property
+    def buffer_depth_needed(self) -> int:
+        """Setpoints the buffer must hold ahead: the most the drives consumed between two top-ups, plus one frame."""
+        return self.buffer_target_setpoints - self.min_buffer_level + SETPOINTS_PER_FRAME
+
+    def summary(self) -> dict:
+        out = {
+            "cycles": self.cycles,
+            "missed_cycles": self.missed_cycles,
+            "late_cycles": self.late_cycles,
+            "underruns": self.underruns,
+            "max_following_error_rad": self.max_following_error_rad,
+            "rms_following_error_rad": self.rms_following_error_rad,
+            "bus_load": round(self.bus_load, 2),
+            "duration_s": self.duration_s,
+            "stopped_by": self.stopped_by,
+            "lost_setpoints": self.lost_setpoints,
+            "realtime": self.realtime,
+            "buffer": {"target_setpoints": self.buffer_target_setpoints, "min_level_setpoints": self.min_buffer_level,
+                       "depth_needed_setpoints": self.buffer_depth_needed,
+                       "max_topup_gap_ms": round(self.max_topup_gap_s * 1e3, 3)},
+            "final_position_error_increments": {
+                str(n): a.final_actual_increments - a.final_target_increments for n, a in self.axes.items()},
+        }
+        if self.jitter is not None:
+            out["jitter_ms"] = {"median": round(self.jitter.median_s * 1e3, 4), "p99": round(self.jitter.p99_s * 1e3, 4),
+                                "max": round(self.jitter.max_s * 1e3, 4), "syncs": self.jitter.samples}
+        return out
+
+
+def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
+    """Check, then stream `trajectories` to the rig's drives (see the module docstring)."""
+    config = rig.config
+    plans = _by_node(rig, trajectories)
+    for node, trajectory in plans.items():
+        check_trajectory(config.axis(node).name, trajectory, config.axis(node))
+    load = rig.bus_load()
+    warning = check_bus_load(load)
+    options.log(load.summary())
+    if warning:
+        options.log(warning)
+    cycles = stream_cycles(list(plans.values()))
+
+    leads = {node: rig.drive(node).current_loop_delay_s() if options.torque_lead_s is None else options.torque_lead_s
+             for node in plans}
+
+    def setpoints_from_here() -> dict[int, AxisSetpoints]:
+        return {node: axis_setpoints(node, config.axis(node).name, trajectory, rig.scalings[node],
+                                     int(rig.drive(node).read_at(0x6064)), cycles, options.feedforward, leads[node])
+                for node, trajectory in plans.items()}
+
+    setpoints_from_here()   # refuses a trajectory that does not start at the axis before enabling it
+    for drive in rig.drives.values():
+        drive.check_no_fault()
+    for node in plans:
+        drive = rig.drive(node)
+        drive.enable()
+        drive.write_at(0x2200, 3, STREAM_IDLE)
+    setpoints = setpoints_from_here()
+    streamer = _Streamer(rig, setpoints, cycles, options)
+    return streamer.run(load)
+
+
+def _by_node(rig, trajectories) -> dict:
+    if isinstance(trajectories, dict):
+        plans = dict(trajectories)
+    else:
+        trajectories = list(trajectories)
+        nodes = rig.config.node_ids
+        if len(trajectories) > len(nodes):
+            raise TrajectoryError("trajectories", len(trajectories), f"more than the rig's {len(nodes)} axes")
+        plans = dict(zip(nodes, trajectories))
+    if not plans:
+        raise TrajectoryError("trajectories", 0, "give at least one")
+    for node in plans:
+        if node not in rig.drives:
+            raise TrajectoryError("trajectory node", node, f"not one of the rig's axes {sorted(rig.drives)}")
+    return plans
+
+
+class _Streamer:
+    """One stream's state: what was sent, what was consumed, why it stopped."""
+
+    def __init__(self, rig, setpoints: dict[int, AxisSetpoints], cycles: int, options: StreamOptions):
+        self.rig = rig
+        self.config = rig.config
+        self.setpoints = setpoints
+        self.nodes = list(setpoints)
+        self.cycles = cycles
+        self.options = options
+        self.frames = {node: sp.frames() for node, sp in setpoints.items()}
+        self.total_frames = cycles // SETPOINTS_PER_FRAME
+        capacity = min(int(rig.drive(n).read_at(0x2200, 1)) for n in self.nodes)
+        target = options.buffer_target_setpoints or self.config.buffer_target_setpoints
+        self.target = min(target, capacity - 2 * SETPOINTS_PER_FRAME)
+        self.capacity = capacity
+        self.settle_cycles = int(round(options.settle_s / DRIVE_CYCLE_S))
+        self.sent_frames = 0
+        self.consumed = 0
+        self.min_level = self.target
+        self.max_gap_s = 0.0
+        self.stopped_by: str | None = None
+        self.interrupted = threading.Event()
+
+    # --- the run ------------------------------------------------------------------------------
+
+    def run(self, load) -> StreamResult:
+        rig, sync = self.rig, self.rig.sync
+        self._configure_traces()
+        record = self.options.record_dir / "monitor.csv" if self.options.record_dir else None
+        self.monitor = Monitor(rig.network, self.nodes, rig.scalings, self.config.monitor_every_syncs,
+                               self.config.sync_period_s, record)
+        old_handler = self._install_sigint()
+        try:
+            try:
+                self._prefill_and_start()
+                self._loop()
+            except KeyboardInterrupt:
+                self.stopped_by = "SIGINT"
+            except DrivesError as error:
+                self.stopped_by = str(error)
+                self._stop_all()
+                raise
+            self._read_counters()
+            if self.stopped_by is not None:
+                self._stop_all()
+            else:
+                self._end()
+        finally:
+            self._restore_sigint(old_handler)
+            self.monitor.close()
+        return self._result(load)
+
+    def _prefill_and_start(self) -> None:
+        """Prefill, then RPDO3 'run' to every axis before one and the same SYNC (PROTOCOL.md)."""
+        sync, network = self.rig.sync, self.rig.network
+        self._send_frames(min(self.target // SETPOINTS_PER_FRAME, self.total_frames))
+        sync.begin_measure()
+        if sync.realtime:
+            with sync.lock:
+                for node in self.nodes:
+                    network.send_message(0x400 + node, bytes([STREAM_RUN]))
+                start = sync.count + 1
+            try:
+                self.started_at, wall = sync.sent_at(start, self.config.timeouts.monitor_s)
+            except TimeoutError as error:
+                raise DrivesError(f"the SYNC thread stopped: {error}") from None
+        else:
+            for node in self.nodes:
+                network.send_message(0x400 + node, bytes([STREAM_RUN]))
+            sync.send()
+            start, wall = sync.count, 0.0
+        self.sync0 = start - 1          # stream SYNC s is SYNC number sync0 + s since Operational
+        every = self.config.monitor_every_syncs
+        self.monitor.start((-self.sync0) % every or every, accept_after=wall)
+        self.last_topup = time.perf_counter()
+
+    def _loop(self) -> None:
+        options, sync = self.options, self.rig.sync
+        drill_cycle = None if options.stop_sending_after_s is None else options.stop_sending_after_s / DRIVE_CYCLE_S
+        end_cycle = self.cycles + self.settle_cycles
+        ended = False
+        while True:
+            self.consumed = self._consumed()
+            stalled = drill_cycle is not None and self.consumed >= drill_cycle
+            if self.sent_frames < self.total_frames and not stalled:
+                self._top_up()
+            if self.sent_frames == self.total_frames and not ended:
+                for node in self.nodes:
+                    self.rig.drive(node).write_at(0x2200, 3, STREAM_END)
+                ended = True
+            self._take_reports(self.monitor.poll())
+            self._check_faults()
+            if self.stopped_by is not None or self.consumed >= end_cycle:
+                return
+            if sync.realtime:
+                self._check_reports_coming()
+                time.sleep(2e-3)
+            else:
+                self._pace_lockstep()
+                sync.send()
+
+    def _consumed(self) -> int:
+        """Drive cycles run since the start SYNC (the host's count)."""
+        sync = self.rig.sync
+        if sync.realtime:
+            return int((time.perf_counter() - self.started_at) / DRIVE_CYCLE_S)
+        cycles_per_sync = int(round(self.config.sync_period_s / DRIVE_CYCLE_S))
+        return (sync.count - self.sync0) * cycles_per_sync
+
+    def _top_up(self) -> None:
+        now = time.perf_counter()
+        self.max_gap_s = max(self.max_gap_s, now - self.last_topup)
+        self.last_topup = now
+        level = max(0, SETPOINTS_PER_FRAME * self.sent_frames - self.consumed)
+        self.min_level = min(self.min_level, level)
+        wanted = -(-(self.consumed + self.target) // SETPOINTS_PER_FRAME)
+        room = (self.consumed + self.capacity) // SETPOINTS_PER_FRAME
+        n = min(wanted, room, self.total_frames) - self.sent_frames
+        if n > 0:
+            self._send_frames(n)
+
+    def _send_frames(self, n: int) -> None:
+        network = self.rig.network
+        for k in range(self.sent_frames, self.sent_frames + n):
+            for node in self.nodes:
+                network.send_message(0x200 + node, self.frames[node][k])
+        self.sent_frames += n
+
+    def _pace_lockstep(self) -> None:
+        """Stay at most one report period ahead of the drives: wait for the reports due."""
+        every = self.config.monitor_every_syncs
+        syncs = self.rig.sync.count - self.sync0
+        due = 0 if syncs < self.monitor.first_sync else 1 + (syncs - self.monitor.first_sync) // every
+        deadline = time.monotonic() + self.config.timeouts.monitor_s
+        while due - self.monitor.sets_received > 1:
+            self._take_reports(self.monitor.poll(timeout_s=0.05))
+            self._check_faults()
+            if self.stopped_by is not None:
+                return
+            if time.monotonic() > deadline:
+                raise self._silent_node()
+
+    def _check_reports_coming(self) -> None:
+        every_s = self.config.monitor_every_syncs * self.config.sync_period_s
+        due = self.consumed * DRIVE_CYCLE_S / every_s
+        if due - self.monitor.sets_received > 1 + self.config.timeouts.monitor_s / every_s:
+            raise self._silent_node()
+
+    def _silent_node(self) -> NodeNotResponding:
+        counts = {n: len(self.monitor._pending[(n, 1)]) for n in self.nodes}
+        node = min(counts, key=counts.get)
+        return NodeNotResponding(node, "with its TPDO reports", self.config.timeouts.monitor_s)
+
+    def _take_reports(self, sets: list[list[Report]]) -> None:
+        for reports in sets:
+            for report in reports:
+                if report.statusword & cia402.FAULT_BIT and self.stopped_by is None:
+                    self.stopped_by = f"node {report.node_id}: fault (statusword 0x{report.statusword:04X})"
+            if self.options.on_progress is not None:
+                self.options.on_progress(min(1.0, reports[0].sync * 2 / max(1, self.cycles)))
+
+    def _check_faults(self) -> None:
+        if self.interrupted.is_set():
+            self.stopped_by = self.stopped_by or "SIGINT"
+        for drive in self.rig.drives.values():
+            emergencies = drive.emergencies()
+            if emergencies and self.stopped_by is None:
+                self.stopped_by = str(emergencies[0])
+        if self.rig.sync.realtime and self.stopped_by is None:
+            limit = 3 * self.config.heartbeat_period_s
+            for node, drive in self.rig.drives.items():
+                since = drive.seconds_since_heartbeat()
+                if since is not None and since > limit:
+                    self.stopped_by = f"node {node}: heartbeat lost ({since:.2f} s > {limit:g} s)"
+
+    # --- endings --------------------------------------------------------------------------------
+
+    def _read_counters(self) -> None:
+        """setpoints_received and underruns of every axis, before going idle resets them."""
+        self.counters = {}
+        for node in self.nodes:
+            drive = self.rig.drive(node)
+            try:
+                self.counters[node] = (int(drive.read_at(0x2200, 4)), int(drive.read_at(0x2200, 5)))
+            except DrivesError as error:
+                self.options.log(f"node {node}: stream counters unread ({error})")
+                self.counters[node] = (None, None)
+
+    def _end(self) -> None:
+        """Normal end: everything consumed and settled; back to idle."""
+        for node in self.nodes:
+            self.rig.drive(node).write_at(0x2200, 3, STREAM_IDLE)
+
+    def _stop_all(self) -> None:
+        """Quick stop every axis, stream idle, let the ramp run, disable every axis (never raises)."""
+        rig = self.rig
+        problems = []
+        for node, drive in rig.drives.items():
+            try:
+                if drive.state() == cia402.State.OPERATION_ENABLED:
+                    drive.quick_stop()
+            except DrivesError as error:
+                problems.append(str(error))
+        for node in self.nodes:
+            try:
+                rig.drive(node).write_at(0x2200, 3, STREAM_IDLE)
+            except DrivesError as error:
+                problems.append(str(error))
+        rig.settle(STOP_SETTLE_S)
+        problems += rig.stop_all(quick=False)
+        for line in problems:
+            self.options.log(f"while stopping: {line}")
+
+    # --- sigint ---------------------------------------------------------------------------------
+
+    def _install_sigint(self):
+        if not self.options.handle_sigint or threading.current_thread() is not threading.main_thread():
+            return None
+        return signal.signal(signal.SIGINT, lambda signum, frame: self.interrupted.set())
+
+    def _restore_sigint(self, old) -> None:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+
+    # --- traces and the result --------------------------------------------------------------------
+
+    def _trace_plan(self) -> tuple[int, int]:
+        """(sample time in 0.1 ms ticks, samples): the drive cycle or a multiple, to fit the recorder."""
+        recorded_s = (self.cycles + self.settle_cycles) * DRIVE_CYCLE_S + STOP_SETTLE_S
+        ticks_per_cycle = int(round(DRIVE_CYCLE_S / TRACE_TICK_S))
+        ticks = ticks_per_cycle * max(1, math.ceil(recorded_s / (TRACE_MAX_SAMPLES * DRIVE_CYCLE_S)))
+        return ticks, min(TRACE_MAX_SAMPLES, math.ceil(recorded_s / (ticks * TRACE_TICK_S)))
+
+    def _configure_traces(self) -> None:
+        signals = self.options.trace_signals
+        if not signals:
+            return
+        ticks, samples = self._trace_plan()
+        for node in self.nodes:
+            drive = self.rig.drive(node)
+            drive.configure_trace(list(signals), ticks, samples, trigger_mode=3)
+            drive.arm_trace()
+
+    def _result(self, load) -> StreamResult:
+        axes = {}
+        for node in self.nodes:
+            axes[node] = self._axis_outcome(node)
+        sync = self.rig.sync
+        streamed = min(self.consumed, self.cycles)
+        errors = [a for a in axes.values()]
+        self._save(axes)
+        return StreamResult(
+            cycles=streamed,
+            missed_cycles=sync.missed,
+            late_cycles=sync.late,
+            underruns=sum(a.underruns for a in errors),
+            lost_setpoints=sum(a.setpoints_sent - a.setpoints_received for a in errors),
+            max_following_error_rad=max(a.max_following_error_rad for a in errors),
+            rms_following_error_rad=float(np.sqrt(np.mean([a.rms_following_error_rad ** 2 for a in errors]))),
+            bus_load=load.percent,
+            bus_load_summary=load.summary(),
+            duration_s=streamed * DRIVE_CYCLE_S,
+            stopped_by=self.stopped_by,
+            realtime=sync.realtime,
+            jitter=sync.jitter(),
+            min_buffer_level=self.min_level,
+            buffer_target_setpoints=self.target,
+            max_topup_gap_s=self.max_gap_s,
+            axes=axes,
+            reports=self.monitor.reports,
+        )
+
+    def _axis_outcome(self, node: int) -> AxisOutcome:
+        drive = self.rig.drive(node)
+        sp = self.setpoints[node]
+        streamed = min(self.consumed, self.cycles)
+        sent = SETPOINTS_PER_FRAME * self.sent_frames
+        received, underruns = getattr(self, "counters", {}).get(node, (None, None))
+        outcome = AxisOutcome(
+            node_id=node,
+            commanded=sp,
+            final_target_increments=int(sp.target_increments[max(0, streamed - 1)]),
+            final_actual_increments=int(drive.read_at(0x6064)),
+            underruns=underruns if underruns is not None else 0,
+            setpoints_sent=sent,
+            setpoints_received=received if received is not None else sent,
+            max_following_error_rad=0.0,
+            rms_following_error_rad=0.0,
+        )
+        signals = self.options.trace_signals
+        if signals:
+            ticks, _ = self._trace_plan()
+            data = drive.upload_trace(len(signals))
+            outcome.trace_time_s = TRACE_TICK_S * (1 + ticks * np.arange(len(data)))
+            outcome.trace = {TRACE_SIGNALS[code]: data[:, k] for k, code in enumerate(signals)}
+        following = self._following_error(node, outcome)
+        if following.size:
+            outcome.max_following_error_rad = float(np.max(np.abs(following)))
+            outcome.rms_following_error_rad = float(np.sqrt(np.mean(following ** 2)))
+        return outcome
+
+    def _following_error(self, node: int, outcome: AxisOutcome) -> np.ndarray:
+        """Following error (rad) over the stream: the trace's full rate if traced, else the reports."""
+        end_s = (min(self.consumed, self.cycles) + self.settle_cycles) * DRIVE_CYCLE_S
+        if "following_error_rad" in outcome.trace:
+            return outcome.trace["following_error_rad"][outcome.trace_time_s <= end_s]
+        scaling = self.rig.scalings[node]
+        return np.asarray([float(scaling.to_rad(r.following_error_increments))
+                           for r in self.monitor.reports if r.node_id == node and r.time_s <= end_s])
+
+    def _save(self, axes: dict[int, AxisOutcome]) -> None:
+        """Commanded setpoints and traces per axis, each file whole or not at all."""
+        directory = self.options.record_dir
+        if directory is None:
+            return
+        for node, axis in axes.items():
+            t = DRIVE_CYCLE_S * np.arange(1, axis.commanded.cycles + 1)
+            _write_csv(directory / f"commanded-node{node}.csv", "time_s,theta_rad,tau_nm",
+                       np.column_stack([t, axis.commanded.theta_rad, axis.commanded.tau_nm]))
+            if axis.trace:
+                names = ",".join(["time_s", *axis.trace])
+                _write_csv(directory / f"trace-node{node}.csv", names,
+                           np.column_stack([axis.trace_time_s, *axis.trace.values()]))
+
+
+def _write_csv(path: Path, header: str, rows: np.ndarray) -> None:
+    write_whole(str(path), lambda f: np.savetxt(f, rows, delimiter=",", header=header, comments="", fmt="%.9g"))

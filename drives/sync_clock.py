@@ -1,0 +1,162 @@
+"""The SYNC producer, in the two timings a stream can have.
+
+- `LockstepSync`: the simulated drives advance only with SYNC, so the host sends
+  one whenever its loop is ready for the next communication cycle: a run is a
+  pure function of the frames sent, however slow the machine.
+- `RealtimeSync`: a thread sends SYNC every period on the wall clock (absolute
+  deadlines, so no drift) and records how late each one went out: the host's
+  cycle jitter. A deadline missed by a whole period is skipped (the drives' own
+  clocks do not wait for the host) and counted as missed; one sent more than half
+  a period late counts as late.
+
+Both count every SYNC since the drives entered Operational (`count`): TPDO
+reports go out at multiples of their transmission type of that count.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+SYNC_COB_ID = 0x080
+
+
+@dataclass(frozen=True)
+class Jitter:
+    """Lateness of the SYNCs against their deadlines (s)."""
+
+    median_s: float
+    p99_s: float
+    max_s: float
+    samples: int
+
+    @classmethod
+    def of(cls, lateness_s: np.ndarray) -> "Jitter":
+        if len(lateness_s) == 0:
+            return cls(0.0, 0.0, 0.0, 0)
+        return cls(float(np.median(lateness_s)), float(np.percentile(lateness_s, 99)),
+                   float(np.max(lateness_s)), len(lateness_s))
+
+
+class LockstepSync:
+    """SYNC on demand."""
+
+    realtime = False
+
+    def __init__(self, network, period_s: float):
+        self.network = network
+        self.period_s = period_s
+        self.count = 0
+        self.missed = 0
+        self.late = 0
+
+    def reset_count(self) -> None:
+        self.count = 0
+
+    def send(self) -> None:
+        self.network.send_message(SYNC_COB_ID, b"")
+        self.count += 1
+
+    def begin_measure(self) -> None:
+        self.missed = self.late = 0
+
+    def jitter(self) -> Jitter | None:
+        return None
+
+
+class RealtimeSync:
+    """SYNC every `period_s` from a thread, from `start()` until `stop()`.
+
+    It runs as long as the drives are operational: a drive in Operation Enabled
+    that has seen SYNC faults on its loss (PROTOCOL.md), streaming or not.
+    `lock` holds the thread off between two SYNCs, so frames sent under it all
+    reach the drives before the same SYNC.
+    """
+
+    realtime = True
+
+    def __init__(self, network, period_s: float):
+        self.network = network
+        self.period_s = period_s
+        self.count = 0
+        self.missed = 0
+        self.late = 0
+        self.lock = threading.Lock()
+        self._sent_at: deque = deque(maxlen=256)   # (count, perf_counter) of the recent SYNCs
+        self._lateness: list[float] | None = None   # recorded between begin_measure() and jitter()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def reset_count(self) -> None:
+        with self.lock:
+            self.count = 0
+
+    def send(self) -> None:
+        """SYNC is the thread's job in real time; waiting callers just let time pass."""
+        time.sleep(self.period_s)
+
+    def start(self) -> None:
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._old_switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(1e-4)   # hand the GIL over fast: the SYNC thread must not wait 5 ms for it
+        self._thread = threading.Thread(target=self._run, name="axisrig-sync", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        started = time.perf_counter()
+        k = 0
+        while not self._stop.is_set():
+            deadline = started + k * self.period_s
+            remaining = deadline - time.perf_counter()
+            if remaining > 0:
+                time.sleep(remaining)
+            with self.lock:
+                now = time.perf_counter()
+                late = now - deadline
+                if late >= self.period_s:
+                    skipped = int(late // self.period_s)
+                    self.missed += skipped
+                    k += skipped
+                    continue
+                self.network.send_message(SYNC_COB_ID, b"")
+                self.count += 1
+                self._sent_at.append((self.count, now, time.time()))
+                if self._lateness is not None:
+                    self._lateness.append(late)
+                if late > 0.5 * self.period_s:
+                    self.late += 1
+            k += 1
+
+    def begin_measure(self) -> None:
+        """Start recording the lateness of every SYNC; counters of missed and late SYNCs restart."""
+        with self.lock:
+            self._lateness = []
+            self.missed = self.late = 0
+
+    def sent_at(self, count: int, timeout_s: float) -> tuple[float, float]:
+        """(perf_counter, wall-clock time.time()) at which SYNC number `count` went out (waits for it)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                for c, t, wall in self._sent_at:
+                    if c == count:
+                        return t, wall
+            time.sleep(self.period_s / 4)
+        raise TimeoutError(f"SYNC {count} was not sent within {timeout_s} s")
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
+            self._thread = None
+            sys.setswitchinterval(self._old_switch_interval)
+
+    def jitter(self) -> Jitter | None:
+        with self.lock:
+            return Jitter.of(np.asarray(self._lateness or []))
