@@ -50,7 +50,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from planner.errors import PlannerInputError
-from planner.reference_inputs import AxisState, LimitValues, as_limits, as_state
+from planner.reference_inputs import AxisState, LimitValues, as_limits, as_state, braking_velocity, is_recoverable
 
 # Interior points of each step (fractions of h) where the LP checks omega.
 OMEGA_CHECK_FRACTIONS = (0.25, 0.5, 0.75)
@@ -144,11 +144,15 @@ def check_limits(states, u, limits, k, c, h: float) -> float:
     return max(excess(u, "u"), excess(tau, "tau"), excess(omega_all, "w"))
 
 
-def _check_inside(state: AxisState, lim: LimitValues, what: str) -> None:
+def _check_state(state: AxisState, lim: LimitValues, k: float, c: float, what: str, backward: bool) -> None:
+    """Inside the limits and recoverable (reference_inputs.braking_velocity), else no N can be feasible."""
     if not lim.w_min <= state.omega <= lim.w_max:
         raise PlannerInputError(f"{what}.omega", state.omega, f"must lie in [w_min, w_max] = [{lim.w_min}, {lim.w_max}] rad/s")
     if not lim.tau_min <= state.tau <= lim.tau_max:
         raise PlannerInputError(f"{what}.tau", state.tau, f"must lie in [tau_min, tau_max] = [{lim.tau_min}, {lim.tau_max}] Nm")
+    if not is_recoverable(state, lim, k, c, backward=backward):
+        raise PlannerInputError(f"{what}.tau", state.tau, "cannot be ramped to zero acceleration before omega leaves "
+                                f"[w_min, w_max] (omega would reach {braking_velocity(state, lim, k, c, backward=backward):.6g} rad/s)")
 
 
 def _at_rest(state: AxisState, lim: LimitValues, c: float) -> bool:
@@ -322,6 +326,23 @@ def _feasible_input(s: AxisState, f: AxisState, lim: LimitValues, k: float, c: f
     raise RuntimeError(f"omega cuts did not converge at N = {n} samples in {MAX_CUT_ROUNDS} rounds")
 
 
+def _land_on_finish(s: AxisState, f: AxisState, lim: LimitValues, u: np.ndarray, k: float, c: float, h: float):
+    """u corrected by the least (scaled) change that makes the re-simulated final state the finish.
+
+    The LP meets its equalities within its tolerance at every step; re-simulated,
+    those residuals add up (to ~1e-9 relative over hundreds of steps). The final
+    state is affine in u: d tau_N / d u_i = h, d omega_N / d u_i = k h^2 (m + 1/2),
+    d theta_N / d u_i = k h^3 (m^2 / 2 + m / 2 + 1/6), m = N - 1 - i.
+    """
+    m = np.arange(len(u))[::-1].astype(float)
+    scales = np.array([lim.scale("w") * h * len(u), lim.scale("w"), lim.scale("tau")])
+    jacobian = np.array([k * h**3 * (m**2 / 2 + m / 2 + 1 / 6), k * h**2 * (m + 0.5), np.full(len(u), h)])
+    jacobian *= lim.scale("u") / scales[:, None]
+    theta, omega, tau = zoh_simulate(s, u, k, c, h)
+    error = (np.array([theta[-1], omega[-1], tau[-1]]) - np.array(f)) / scales
+    return u - lim.scale("u") * np.linalg.lstsq(jacobian, error, rcond=None)[0]
+
+
 def input_for_samples(start, finish, limits, k: float, c: float, h: float, n: int,
                       mode: str = "exact") -> np.ndarray | None:
     """A ZOH input (n,) Nm/s reaching finish in exactly n samples within the limits, or None if there is none.
@@ -375,8 +396,8 @@ def discrete_optimum(start, finish, limits, k: float, c: float, h: float, n_max:
     """
     t0 = time.perf_counter()
     s, f, lim = as_state(start, "start"), as_state(finish, "finish"), as_limits(limits, c)
-    _check_inside(s, lim, "start")
-    _check_inside(f, lim, "finish")
+    _check_state(s, lim, k, c, "start", backward=False)
+    _check_state(f, lim, k, c, "finish", backward=True)
     solves = 0
 
     def solve(n, mode):
@@ -398,6 +419,7 @@ def discrete_optimum(start, finish, limits, k: float, c: float, h: float, n_max:
         if found is None:
             return None
     n, (u, residual) = found
+    u = _land_on_finish(s, f, lim, u, k, c, h)
     theta, omega, tau = zoh_simulate(s, u, k, c, h)
     return DiscreteOptimum(
         samples=n, h=h, u=u, theta=theta, omega=omega, tau=tau,

@@ -14,8 +14,8 @@ when a > 0, u_max when a < 0) still changes omega by k (tau + c) |tau + c| /
 A finish must be reachable from inside the limits: the same check in backward
 time, where the torque ramps away from -c with the opposite sign (u_max when
 a > 0, u_min when a < 0): w_min <= omega - k (tau + c) |tau + c| / (2 |u|) <= w_max.
-`braking_velocity` gives that velocity; the planner refuses states that break
-the rule. On the grid, ZOH braking can overshoot the continuous value by up
+`braking_velocity` (planner.reference_inputs) gives that velocity; the
+planner and the LP reference refuse states that break the rule. On the grid, ZOH braking can overshoot the continuous value by up
 to k |tau + c| h / 2 (the last, partial ramp is spread over a whole step);
 `braking_velocity(..., h=h)` includes that margin and the generator uses it,
 with the limits shrunk to 90 %, so every random case is feasible on the grid.
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.reference_inputs import LIMIT_NAMES, AxisState, LimitValues, as_limits, as_state
+from planner.reference_inputs import LIMIT_NAMES, AxisState, LimitValues, as_limits, is_recoverable
 
 THESIS_GEAR = 33.0
 THESIS_INERTIA = 0.1  # kg m^2
@@ -72,31 +72,6 @@ def thesis_cases() -> list[Case]:
     rows = ((0.0001, 100.0, 0.5, 2.0), (0.03, 100.0, 0.5, 2.0), (0.05, 100.0, 0.5, 2.0), (1.0, 2000.0, 10.0, 30.0))
     return [Case(id=f"thesis-{step:g}rad", start=(0.0, 0.0, 0.0), finish=(step, 0.0, 0.0),
                  limits=dict(zip(LIMIT_NAMES, (u, -u, tau, -tau, w, -w)))) for step, u, tau, w in rows]
-
-
-def braking_velocity(state, limits, k: float, c: float, h: float = 0.0, backward: bool = False) -> float:
-    """omega (rad/s) once the acceleration has been ramped to zero at the full u rate (module docstring).
-
-    Forward (a start): the velocity reached while braking the torque to -c.
-    backward=True (a finish): the velocity the axis had before ramping up to
-    the finish torque. h > 0 adds the ZOH margin k |tau + c| h / 2 towards
-    the nearer limit.
-    """
-    s, lim = as_state(state), as_limits(limits)
-    a = k * (s.tau + c)
-    if a == 0.0:
-        return s.omega
-    forward_sign = 1.0 if not backward else -1.0
-    # Forward: a > 0 is braked with u_min; backward: a > 0 was built up with u_max.
-    u_brake = lim.u_min if (a > 0) != backward else lim.u_max
-    drift = k * (s.tau + c) * abs(s.tau + c) / (2 * abs(u_brake)) + a * h / 2
-    return s.omega + forward_sign * drift
-
-
-def is_recoverable(state, limits, k: float, c: float, h: float = 0.0, backward: bool = False) -> bool:
-    """Whether braking_velocity lies within [w_min, w_max]."""
-    lim = as_limits(limits)
-    return lim.w_min <= braking_velocity(state, lim, k, c, h, backward) <= lim.w_max
 
 
 def _log_uniform(rng, lo_hi) -> float:

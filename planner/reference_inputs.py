@@ -79,3 +79,29 @@ def as_limits(value, tau_ext: float | None = None) -> LimitValues:
         if not ok:
             raise PlannerInputError(name, getattr(limits, name), rule + " (thesis Eq. 2.34)")
     return limits
+
+
+def braking_velocity(state, limits, k: float, c: float, h: float = 0.0, backward: bool = False) -> float:
+    """omega (rad/s) once the acceleration k (tau + c) has been ramped to zero at the full u rate.
+
+    Forward (a start): the velocity reached while braking the torque to -c.
+    backward=True (a finish): the velocity the axis had before ramping up to
+    the finish torque. h > 0 (s) adds the ZOH margin k |tau + c| h / 2 in
+    the direction of the drift. The rule and its reason: planner.random_cases.
+    """
+    s, lim = as_state(state), as_limits(limits)
+    a = k * (s.tau + c)
+    if a == 0.0:
+        return s.omega
+    forward_sign = 1.0 if not backward else -1.0
+    # Forward: a > 0 is braked with u_min; backward: a > 0 was built up with u_max.
+    u_brake = lim.u_min if (a > 0) != backward else lim.u_max
+    drift = k * (s.tau + c) * abs(s.tau + c) / (2 * abs(u_brake)) + a * h / 2
+    return s.omega + forward_sign * drift
+
+
+def is_recoverable(state, limits, k: float, c: float, h: float = 0.0, backward: bool = False) -> bool:
+    """Whether braking_velocity lies within [w_min, w_max] (to 1e-12 relative, for rounding)."""
+    lim = as_limits(limits)
+    omega = braking_velocity(state, lim, k, c, h, backward)
+    return lim.w_min * (1 + 1e-12) <= omega <= lim.w_max * (1 + 1e-12)

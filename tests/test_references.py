@@ -12,7 +12,8 @@ import pytest
 
 from planner.discrete_optimum import check_limits, discrete_optimum, input_for_samples, zoh_simulate
 from planner.errors import PlannerInputError
-from planner.random_cases import (Case, braking_velocity, is_recoverable, random_cases, thesis_cases)
+from planner.random_cases import Case, random_cases, thesis_cases
+from planner.reference_inputs import braking_velocity, is_recoverable
 from planner.ruckig_reference import ruckig_profile, ruckig_worst_case
 
 THESIS_SAMPLES = {"thesis-0.0001rad": 12, "thesis-0.03rad": 82, "thesis-0.05rad": 106, "thesis-1rad": 119}
@@ -94,10 +95,13 @@ def test_lp_outer_approximation_is_never_above_the_exact_count():
         assert outer.samples == result.outer_samples
 
 
-def test_lp_refuses_a_start_outside_the_limits():
+def test_lp_refuses_a_start_outside_the_limits_or_unrecoverable():
     case = thesis_cases()[0]
     with pytest.raises(PlannerInputError, match="start.omega"):
         discrete_optimum((0.0, 2.5, 0.0), case.finish, case.limits, case.k, 0.0, case.h)
+    # 1.9 rad/s with 0.5 Nm still accelerating: braking at 100 Nm/s overshoots w_max = 2 rad/s.
+    with pytest.raises(PlannerInputError, match="start.tau"):
+        discrete_optimum((0.0, 1.9, 0.5), case.finish, case.limits, case.k, 0.0, case.h)
 
 
 def test_check_limits_finds_omega_peaking_between_samples():
