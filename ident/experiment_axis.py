@@ -1,9 +1,10 @@
 """What the experiments need from one drive, as a small interface.
 
-`ident.drive_axis.DriveAxis` adapts a `drives.Drive` to it (the rig, or the
-simulated rig of sim_bus over the virtual bus); tests may use any object
+`ident.drive_axis.DriveAxis` adapts a drive of a `drives.Rig` to it (the rig,
+or the simulated rig of sim_bus on the virtual bus); tests may use any object
 with these members. Angles and speeds are arm-side (rad, rad/s), torques
-motor-side (Nm), as the drive reports them.
+motor-side (Nm), as the drive reports them. A trace is a dict of arrays named
+TRACE_COLUMNS; t_s counts from the start of the motion (or of the arming).
 """
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-# The drive trace's columns, in this order, as recordings store them.
 TRACE_COLUMNS = ["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"]
 
 # progress(done, total): long experiments report how far they are.
@@ -30,16 +30,20 @@ class ExperimentAxis(Protocol):
         """The arm's angle and speed now (rad, rad/s)."""
 
     def arm_trace(self, sample_time_s: float, samples: int) -> None:
-        """Start the drive's trace of TRACE_COLUMNS (t_s from this call) at sample_time_s."""
+        """Start the drive's trace at sample_time_s (for torque-mode experiments)."""
 
     def upload_trace(self) -> dict[str, np.ndarray]:
-        """Stop the trace and return what it holds, one array per TRACE_COLUMNS name."""
+        """Stop the armed trace and return what it holds."""
 
     def apply_torque(self, tau_nm: float, cycles: int) -> tuple[float, float]:
         """Torque mode: hold the torque reference for `cycles` drive cycles; return (theta, omega) after."""
 
-    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> None:
-        """Position mode: one target angle and one torque feedforward per drive cycle."""
+    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
+        """Position mode: one target angle and torque feedforward per drive cycle, starting where the
+        axis stands; returns the trace of the whole motion (sample time chosen by the drive)."""
 
-    def release(self, cycles: int) -> None:
-        """Power stage off without holding brake for `cycles` drive cycles (a free swing)."""
+
+def window(trace: dict, start_s: float, stop_s: float) -> dict:
+    """The samples of a trace with start_s <= t_s < stop_s."""
+    keep = (trace["t_s"] >= start_s) & (trace["t_s"] < stop_s)
+    return {name: values[keep] for name, values in trace.items()}

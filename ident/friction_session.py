@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from ident.errors import ExperimentConfigError
-from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
+from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.friction import BIN_WIDTH_RAD, FrictionMap, friction_map, rms
 from ident.motion import constant_speed_pass, smooth_move
 from ident.recording import RecordingWriter
 
 FRICTION_COLUMNS = TRACE_COLUMNS + ["tau_ff_nm"]
+APPROACH_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,6 @@ class FrictionSettings:
     low_speed_rad_s: float = float(np.deg2rad(2.18))   # thesis Fig. 4.1
     high_speed_rad_s: float = float(np.deg2rad(43.64))
     run_up_rad: float = 0.01
-    sample_time_s: float = 4e-4
     bin_width_rad: float = float(BIN_WIDTH_RAD)
 
     def check(self) -> None:
@@ -53,29 +53,27 @@ class FrictionPass:
 
 def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: float, feedforward: FrictionMap | None,
              out_dir: str | Path, name: str) -> FrictionPass:
-    """Move to the run-up point, pass the range at constant speed (traced), stop; recorded as NAME.csv."""
+    """From where the axis stands to the run-up point, across the range at constant speed, stop;
+    the whole motion recorded as NAME.csv, the constant-speed part mapped."""
     angles, cruise = constant_speed_pass(settings.start_rad, settings.end_rad, speed_rad_s, settings.run_up_rad,
                                          axis.cycle_s)
-    tau_ff = feedforward.feedforward(angles) if feedforward is not None else np.zeros(len(angles))
     theta_now, _ = axis.state()
-    approach = smooth_move(theta_now, angles[0], 0.5, axis.cycle_s)
-    axis.follow(approach, np.full(len(approach), tau_ff[0]))
-    axis.follow(angles[: cruise.start], tau_ff[: cruise.start])
-    samples = int(round((cruise.stop - cruise.start) * axis.cycle_s / settings.sample_time_s))
-    axis.arm_trace(settings.sample_time_s, samples)
-    axis.follow(angles[cruise], tau_ff[cruise])
-    trace = axis.upload_trace()
-    axis.follow(angles[cruise.stop :], tau_ff[cruise.stop :])
+    approach = smooth_move(theta_now, angles[0], APPROACH_S, axis.cycle_s)
+    motion = np.concatenate((approach, angles))
+    tau_ff = feedforward.feedforward(motion) if feedforward is not None else np.zeros(len(motion))
+    trace = axis.follow(motion, tau_ff)
     trace["tau_ff_nm"] = feedforward.feedforward(trace["theta_rad"]) if feedforward is not None \
         else np.zeros(len(trace["t_s"]))
     meta = {**asdict(settings), "experiment": "friction", "speed_rad_s": speed_rad_s,
             "feedforward": feedforward is not None}
     with RecordingWriter(out_dir, name, FRICTION_COLUMNS, meta) as writer:
         writer.append(trace)
+    offset = len(approach)
+    cruising = window(trace, (offset + cruise.start) * axis.cycle_s, (offset + cruise.stop) * axis.cycle_s)
     # Measured torque = what the axis needs; torque demand minus feedforward = the feedback's share.
-    return FrictionPass(name, friction_map(trace["theta_rad"], trace["tau_nm"], trace["omega_rad_s"],
+    return FrictionPass(name, friction_map(cruising["theta_rad"], cruising["tau_nm"], cruising["omega_rad_s"],
                                            settings.bin_width_rad),
-                        rms(trace["tau_ref_nm"] - trace["tau_ff_nm"]))
+                        rms(cruising["tau_ref_nm"] - cruising["tau_ff_nm"]))
 
 
 def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,

@@ -13,10 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from ident.errors import ExperimentConfigError
-from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
+from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.motion import ramp_in_sine, smooth_move
 from ident.oscillation import ALPHA, OscillationInertia, chosen_inertia, oscillation_inertia
 from ident.recording import RecordingWriter
+
+RETURN_S = 0.2  # back to theta_0 after each frequency
 
 
 @dataclass(frozen=True)
@@ -25,7 +27,6 @@ class OscillationSettings:
     frequencies_hz: tuple = (15.0, 10.0, 5.0)
     periods: int = 10                            # traced, at full amplitude
     ramp_periods: int = 3
-    sample_time_s: float = 1e-4
     alpha: float = ALPHA
 
     def check(self) -> None:
@@ -39,7 +40,7 @@ class OscillationSettings:
 
 def run_oscillation(axis: ExperimentAxis, settings: OscillationSettings, out_dir: str | Path,
                     progress: Progress = no_progress) -> list[OscillationInertia]:
-    """One traced recording per frequency (`oscillation_<f>hz.csv`); the inertia per frequency."""
+    """One recording per frequency (`oscillation_<f>hz.csv`, the whole motion); the inertia per frequency."""
     settings.check()
     theta_0, _ = axis.state()
     results = []
@@ -47,17 +48,15 @@ def run_oscillation(axis: ExperimentAxis, settings: OscillationSettings, out_dir
         omega = 2 * np.pi * frequency
         angles, start = ramp_in_sine(settings.amplitude_rad, omega, settings.ramp_periods, settings.periods,
                                      axis.cycle_s)
-        zeros = np.zeros(len(angles))
-        axis.follow(theta_0 + angles[:start], zeros[:start])
-        samples = int(round((len(angles) - start) * axis.cycle_s / settings.sample_time_s))
-        axis.arm_trace(settings.sample_time_s, samples)
-        axis.follow(theta_0 + angles[start:], zeros[start:])
-        trace = axis.upload_trace()
-        axis.follow(smooth_move(axis.state()[0], theta_0, 0.2, axis.cycle_s), np.zeros(int(0.2 / axis.cycle_s)))
-        meta = {**asdict(settings), "experiment": "oscillation", "frequency_hz": frequency, "theta_0_rad": theta_0}
+        back = smooth_move(theta_0 + angles[-1], theta_0, RETURN_S, axis.cycle_s)
+        motion = np.concatenate((theta_0 + angles, back))
+        trace = axis.follow(motion, np.zeros(len(motion)))
+        traced = window(trace, start * axis.cycle_s, len(angles) * axis.cycle_s)
+        meta = {**asdict(settings), "experiment": "oscillation", "frequency_hz": frequency, "theta_0_rad": theta_0,
+                "full_amplitude_from_s": start * axis.cycle_s}
         with RecordingWriter(out_dir, f"oscillation_{frequency:g}hz", TRACE_COLUMNS, meta) as writer:
             writer.append(trace)
-        results.append(inertia_of_trace(trace, settings.amplitude_rad, omega, axis.gear, theta_0, settings.alpha))
+        results.append(inertia_of_trace(traced, settings.amplitude_rad, omega, axis.gear, theta_0, settings.alpha))
         progress(number + 1, len(settings.frequencies_hz))
     return results
 

@@ -21,43 +21,52 @@ NOISY = dict(torque_noise_nm=0.02, noise_corner_hz=100.0)
 
 class PlantAxis:
     """ExperimentAxis on sim_bus's plant model directly (no bus): the physics of the simulated rig."""
+
     cycle_s = sim.CYCLE_S
+
     def __init__(self, axis_plant, seed=0, tau_max_nm=3.0):
-        self.plant = axis_plant
         self.gear = axis_plant.gear
         self.bank = sim.PlantBank([axis_plant])
         self.bank.set_gains(0, axis_plant.pos_kv_per_s, axis_plant.speed_kv_a_s_per_rad, axis_plant.speed_tn_s)
         self.bank.cmd[0, sim.C_ACTIVE] = 1.0
         self.bank.cmd[0, sim.C_TMAX] = tau_max_nm
         self.rng = np.random.default_rng(seed)
+        self.increments_per_rad = self.bank.par[0, sim.P_INC]
         self.trace = None
-        self.steps = 0
+
     def _cycle(self):
         self.bank.run_cycle(self.rng)
-        self.steps += sim.STEPS_PER_CYCLE
-        if self.trace is not None:
-            every, rows = self.trace["every"], self.trace["rows"]
-            out = self.bank.out[0]
-            for k in range(sim.STEPS_PER_CYCLE):
-                n = self.steps - sim.STEPS_PER_CYCLE + k - self.trace["start"]
-                if n % every == 0 and len(rows) < self.trace["samples"]:
-                    rows.append((n * sim.STEP_S, out[k, sim.O_POS] / self.bank.par[0, sim.P_INC],
-                                 out[k, sim.O_VEL] / self.bank.par[0, sim.P_INC], out[k, sim.O_TREF], out[k, sim.O_TACT]))
-    def arm_trace(self, sample_time_s, samples):
-        self.trace = {"every": int(round(sample_time_s / sim.STEP_S)), "rows": [], "start": self.steps, "samples": samples}
-    def upload_trace(self):
-        rows = np.array(self.trace["rows"]); self.trace = None
-        return dict(zip(["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"], rows.T))
+        if self.trace is None:
+            return
+        out = self.bank.out[0]
+        for k in range(sim.STEPS_PER_CYCLE):
+            if self.trace["step"] % self.trace["every"] == 0 and len(self.trace["rows"]) < self.trace["samples"]:
+                self.trace["rows"].append((self.trace["step"] * sim.STEP_S,
+                                           out[k, sim.O_POS] / self.increments_per_rad,
+                                           out[k, sim.O_VEL] / self.increments_per_rad,
+                                           out[k, sim.O_TREF], out[k, sim.O_TACT]))
+            self.trace["step"] += 1
+
     def state(self):
         out = self.bank.out[0, -1]
-        return out[sim.O_POS] / self.bank.par[0, sim.P_INC], out[sim.O_VEL] / self.bank.par[0, sim.P_INC]
+        return out[sim.O_POS] / self.increments_per_rad, out[sim.O_VEL] / self.increments_per_rad
+
+    def arm_trace(self, sample_time_s, samples):
+        self.trace = {"every": int(round(sample_time_s / sim.STEP_S)), "rows": [], "step": 0, "samples": samples}
+
+    def upload_trace(self):
+        rows, self.trace = np.array(self.trace["rows"]), None
+        return dict(zip(["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"], rows.T))
+
     def apply_torque(self, tau_nm, cycles):
         self.bank.cmd[0, sim.C_MODE] = sim.TORQUE
         self.bank.cmd[0, sim.C_TCMD] = tau_nm
         for _ in range(cycles):
             self._cycle()
         return self.state()
+
     def follow(self, theta_rad, tau_ff_nm):
+        self.arm_trace(self.cycle_s, len(theta_rad))
         self.bank.cmd[0, sim.C_MODE] = sim.POSITION
         speeds = np.diff(theta_rad, prepend=theta_rad[0]) / self.cycle_s
         for theta, speed, tau in zip(theta_rad, speeds, tau_ff_nm):
@@ -65,10 +74,7 @@ class PlantAxis:
             self.bank.cmd[0, sim.C_VFF] = speed
             self.bank.cmd[0, sim.C_TFF] = tau
             self._cycle()
-    def release(self, cycles):
-        self.bank.cmd[0, sim.C_MODE] = sim.OFF
-        for _ in range(cycles):
-            self._cycle()
+        return self.upload_trace()
 
 
 def continuous_poles(entry):
