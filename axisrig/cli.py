@@ -15,6 +15,8 @@ from axisrig.errors import UserError, user_error_types
 # One module per subcommand; each adds itself with register(subparsers).
 SUBCOMMAND_MODULES = [
     "axisrig.ident_cmd",
+    "axisrig.drives_cmd",
+    "axisrig.stream_cmd",
 ]
 
 

@@ -12,7 +12,8 @@ class UserError(Exception):
 
 def user_error_types() -> tuple[type[BaseException], ...]:
     """Every package's base class for bad input, plus our own."""
+    from drives.errors import DrivesInputError
     from ident.errors import IdentError
     from planner.errors import PlannerInputError
 
-    return (UserError, PlannerInputError, IdentError)
+    return (UserError, PlannerInputError, IdentError, DrivesInputError)

@@ -43,11 +43,11 @@ class Rig:
         self._heartbeat_task = None
 
     @classmethod
-    def open(cls, config: RigConfig, realtime: bool = False, configure: bool = True) -> "Rig":
+    def open(cls, config: RigConfig, realtime: bool = False, start: bool = True) -> "Rig":
         """Connect and start up every drive of `config`; `realtime` = SYNC on the wall clock.
 
-        `configure=False` only connects and checks the nodes answer (for reading and
-        writing parameters without touching modes and mappings).
+        `start=False` only connects (for scanning, reading and writing parameters
+        without touching states, modes and mappings).
         """
         network = canopen.Network()
         bus = config.bus
@@ -57,7 +57,8 @@ class Rig:
             raise ConfigError("config.bus", f"{bus.interface}:{bus.channel}", f"cannot be opened ({error})") from None
         rig = cls(config, network, realtime)
         try:
-            rig._start(configure)
+            if start:
+                rig._start()
         except BaseException:
             rig._disconnect()
             raise
@@ -79,7 +80,7 @@ class Rig:
         one SYNC period of sleep in real time (the SYNC thread runs)."""
         self.sync.send()
 
-    def _start(self, configure: bool) -> None:
+    def _start(self) -> None:
         for drive in self.drives.values():
             drive.check_present()
         for node_id, drive in self.drives.items():
@@ -88,8 +89,6 @@ class Rig:
             if abs(self.scalings[node_id].gear - gear) > 1e-9 * gear:
                 raise ConfigError(f"config.axes[node {node_id}].gear", gear,
                                   f"differs from the drive's gear ratio 0x6091 = {self.scalings[node_id].gear:g}")
-        if not configure:
-            return
         for drive in self.drives.values():
             drive.nmt("PRE-OPERATIONAL")
         for drive in self.drives.values():
@@ -157,7 +156,7 @@ class Rig:
     def close(self) -> None:
         """Orderly shutdown: disable every axis, NMT stop, disconnect."""
         try:
-            if self.network.bus is not None:
+            if self.network.bus is not None and self.scalings:
                 self.stop_all(quick=False)
                 for drive in self.drives.values():
                     drive.nmt("STOPPED")

@@ -1,0 +1,144 @@
+"""`axisrig drives scan|get NODE NAME|set NODE NAME VALUE`: the drives on the bus and their parameters.
+
+Every rig command takes `--config FILE` (default: the IRB 340 rig on a virtual
+bus) and `--sim` (start the simulated drives of sim_bus in-process first).
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import sys
+import time
+
+import yaml
+
+from drives.config import default_config, load_config
+from drives.errors import DrivesError
+from drives.parameters import ParameterTable
+from drives.rig import Rig
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("drives", help="scan the bus, read and write drive parameters by name")
+    commands = parser.add_subparsers(dest="drives_command", required=True, parser_class=type(parser))
+    scan = commands.add_parser("scan", help="list the nodes that answer")
+    add_rig_arguments(scan)
+    scan.set_defaults(run=run_scan)
+    get = commands.add_parser("get", help="read a parameter (NAME 'list' lists them all)")
+    get.add_argument("node", type=int, help="node id")
+    get.add_argument("name", help="parameter name as in the EDS (any case), record.sub, or 0xIIII[:S]")
+    add_rig_arguments(get)
+    get.set_defaults(run=run_get)
+    put = commands.add_parser("set", help="write a parameter, checked against its range first")
+    put.add_argument("node", type=int, help="node id")
+    put.add_argument("name", help="parameter name")
+    put.add_argument("value", help="value in the parameter's unit (see `get`)")
+    add_rig_arguments(put)
+    put.set_defaults(run=run_set)
+
+
+def add_rig_arguments(parser) -> None:
+    parser.add_argument("--config", help="rig configuration YAML (default: the IRB 340 rig on a virtual bus)")
+    parser.add_argument("--sim", action="store_true", help="start the simulated drives (sim_bus) in-process")
+
+
+def rig_config(args):
+    return load_config(args.config) if args.config else default_config()
+
+
+@contextlib.contextmanager
+def open_rig(args, config, realtime: bool = False, start: bool = True):
+    """The rig of `config`, behind the simulated drives if --sim (lockstep unless `realtime`)."""
+    with contextlib.ExitStack() as stack:
+        if args.sim:
+            from sim_bus import SimRig
+
+            if config.bus.interface != "virtual":
+                from drives.errors import ConfigError
+                raise ConfigError("config.bus.interface", config.bus.interface, "--sim needs the virtual bus")
+            stack.enter_context(SimRig(channel=config.bus.channel, node_ids=config.node_ids,
+                                       config=_sim_section(args.config), lockstep=not realtime))
+        yield stack.enter_context(Rig.open(config, realtime=realtime or not args.sim, start=start))
+
+
+def _sim_section(path):
+    """The `sim:` section of the rig file, if it has one (sim_bus reads it)."""
+    if not path:
+        return None
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    return {"sim": data["sim"]} if isinstance(data, dict) and data.get("sim") else None
+
+
+def bus_errors(run):
+    """A drive or bus failure is one line on stderr and exit code 1 (a user's mistake is exit 2, in cli.py)."""
+    @functools.wraps(run)
+    def wrapped(args):
+        try:
+            return run(args)
+        except DrivesError as error:
+            print(f"axisrig: {error}", file=sys.stderr)
+            return 1
+    return wrapped
+
+
+@bus_errors
+def run_scan(args) -> int:
+    config = rig_config(args)
+    with open_rig(args, config, start=False) as rig:
+        rig.network.scanner.search()
+        time.sleep(config.timeouts.sdo_s)   # the answers to the 127 SDO requests
+        found = sorted(set(rig.network.scanner.nodes))
+        print("node  name        device type  product     revision    device")
+        for node in found:
+            drive = rig.drives.get(node)
+            if drive is None:
+                print(f"{node:4d}  (not in the config)")
+                continue
+            print(f"{node:4d}  {config.axis(node).name:10s}  0x{drive.read_at(0x1000):08X}   "
+                  f"0x{drive.read_at(0x1018, 2):08X}  0x{drive.read_at(0x1018, 3):08X}  {drive.read_at(0x1008)}")
+        missing = [n for n in config.node_ids if n not in found]
+        for node in missing:
+            print(f"axisrig: node {node} ({config.axis(node).name}) of the config did not answer", file=sys.stderr)
+        return 1 if missing else 0
+
+
+def _parameter(args, config):
+    """The node's parameter table and the named parameter, checked before the bus is touched."""
+    config.axis(args.node)
+    table = ParameterTable(config.eds, args.node)
+    return table, (None if args.name == "list" else table.find(args.name))
+
+
+@bus_errors
+def run_get(args) -> int:
+    config = rig_config(args)
+    table, parameter = _parameter(args, config)
+    if parameter is None:
+        for name in table.names():
+            p = table.find(name)
+            low, high = p.range()
+            access = "rw" if p.writable else "ro"
+            limits = f"[{low:g}, {high:g}]" if p.is_number else ""
+            print(f"{name:55s} {p.address:10s} {access}  {limits:26s} {p.unit}")
+        return 0
+    with open_rig(args, config, start=False) as rig:
+        drive = rig.drive(args.node)
+        value = drive.read(parameter)
+        print(f"{parameter.name} = {value} {parameter.unit}".rstrip())
+    return 0
+
+
+@bus_errors
+def run_set(args) -> int:
+    config = rig_config(args)
+    _, parameter = _parameter(args, config)
+    if parameter is None:
+        from drives.errors import ParameterNameError
+        raise ParameterNameError("parameter", "list", "is not a parameter to set")
+    value = parameter.check(args.value)
+    with open_rig(args, config, start=False) as rig:
+        drive = rig.drive(args.node)
+        drive.write(parameter, value)
+        print(f"{parameter.name} = {drive.read(parameter)} {parameter.unit}".rstrip())
+    return 0

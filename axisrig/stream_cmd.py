@@ -1,0 +1,148 @@
+"""`axisrig stream`: plan and stream in one (`--axis N --to THETA`), or stream a trajectory file.
+
+Prints the bus load first, a progress bar on long streams, then the result
+(`--json`: cycles, missed_cycles, late_cycles, underruns, max/rms following
+error, bus_load, duration_s, stopped_by, and more). Recordings go to `--out`.
+Exit code 1 when the stream was stopped (a fault, SIGINT), 2 for bad input.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from drives.errors import TrajectoryError
+from drives.stream import StreamOptions
+from drives.trajectory_file import join, read_trajectory_csv
+
+from axisrig.drives_cmd import add_rig_arguments, bus_errors, open_rig, rig_config
+
+PROGRESS_MIN_S = 1.0   # streams shorter than this get no bar
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("stream", help="stream a planned or given trajectory to the drives")
+    parser.add_argument("--axis", type=int, action="append", help="node id (repeat for several axes with --to)")
+    parser.add_argument("--to", type=float, action="append", help="target arm angle (rad), one per --axis")
+    parser.add_argument("--trajectory", help="CSV (columns theta_rad, tau_Nm; t_s at 0.4 ms) for --axis (default the first)")
+    parser.add_argument("--repeat-for", type=float, metavar="S",
+                        help="go to the target and back again until S seconds of motion")
+    parser.add_argument("--no-feedforward", action="store_true", help="send no torque feedforward (position only)")
+    parser.add_argument("--realtime", action="store_true", help="SYNC on the wall clock (always so on a real bus)")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--plot", help="PNG of commanded against actual position and torque")
+    parser.add_argument("--out", help="directory for the recordings (default out/stream-<UTC time>)")
+    parser.add_argument("--buffer", type=int, help="setpoints to keep in the drives' buffers (default from the config)")
+    parser.add_argument("--settle", type=float, default=0.1, help="seconds recorded after the last setpoint")
+    parser.add_argument("--stop-sending-after", type=float, metavar="S",
+                        help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
+    add_rig_arguments(parser)
+    parser.set_defaults(run=run)
+
+
+def _targets(args, config) -> dict[int, float | str]:
+    """{node: target angle} or {node: csv path}, checked against the config before the bus is touched."""
+    axes = args.axis or [config.node_ids[0]]
+    if args.trajectory:
+        if args.to:
+            raise TrajectoryError("--to", args.to, "give --to or --trajectory, not both")
+        if len(axes) != 1:
+            raise TrajectoryError("--axis", axes, "one axis per --trajectory file")
+        return {axes[0]: args.trajectory}
+    if not args.to or len(args.to) != len(axes):
+        raise TrajectoryError("--to", args.to, f"give one target angle per axis {axes}")
+    for node, theta in zip(axes, args.to):
+        limits = config.axis(node).limits
+        if not limits.position_min <= theta <= limits.position_max:
+            raise TrajectoryError(f"--to (node {node})", theta, f"outside the position limits "
+                                  f"[{limits.position_min:g}, {limits.position_max:g}] rad of the axis")
+    return dict(zip(axes, args.to))
+
+
+def _trajectories(rig, targets, repeat_for_s):
+    """Plan each axis from where it stands to its target (and back, while repeating)."""
+    from planner import State, plan
+
+    plans = {}
+    for node, target in targets.items():
+        axis = rig.config.axis(node)
+        if isinstance(target, str):
+            plans[node] = read_trajectory_csv(target)
+            continue
+        here = float(rig.scalings[node].to_rad(rig.drive(node).read_at(0x6064)))
+        there = plan(State(here), State(target), axis.planner_limits, axis.model)
+        moves = [there]
+        if repeat_for_s:
+            back = plan(State(target), State(here), axis.planner_limits, axis.model)
+            while sum(m.duration_s for m in moves) < repeat_for_s:
+                moves += [back, there]
+        plans[node] = join(moves) if len(moves) > 1 else there
+    return plans
+
+
+class _ProgressBar:
+    """A bar on stderr, redrawn in place."""
+
+    def __init__(self, width: int = 40):
+        self.width = width
+
+    def __call__(self, fraction: float) -> None:
+        done = int(round(fraction * self.width))
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (self.width - done)}] {100 * fraction:5.1f} %")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\n")
+
+
+@bus_errors
+def run(args) -> int:
+    config = rig_config(args)
+    targets = _targets(args, config)
+    for node, target in targets.items():
+        if isinstance(target, str):   # the whole file is checked before anything is sent
+            from drives.setpoints import check_trajectory
+            check_trajectory(config.axis(node).name, read_trajectory_csv(target), config.axis(node))
+    out = Path(args.out) if args.out else Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())
+    with open_rig(args, config, realtime=args.realtime) as rig:
+        trajectories = _trajectories(rig, targets, args.repeat_for)
+        duration_s = max(t.duration_s for t in trajectories.values())
+        bar = _ProgressBar() if duration_s >= PROGRESS_MIN_S and sys.stderr.isatty() else None
+        options = StreamOptions(feedforward=not args.no_feedforward, buffer_target_setpoints=args.buffer,
+                                settle_s=args.settle, record_dir=out, stop_sending_after_s=args.stop_sending_after,
+                                on_progress=bar)
+        try:
+            result = rig.stream(trajectories, options)
+        finally:
+            if bar is not None:
+                bar.close()
+    summary = result.summary()
+    (out / "result.json").write_text(json.dumps(summary, indent=1) + "\n")
+    if args.plot:
+        from drives.plot import plot_stream
+        plot_stream(result, args.plot)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_summary(result, out)
+    if result.stopped_by:
+        print(f"axisrig: stream stopped by {result.stopped_by}; recordings in {out}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_summary(result, out: Path) -> None:
+    s = result.summary()
+    print(f"{s['cycles']} cycles ({s['duration_s']:.3f} s), missed {s['missed_cycles']}, late {s['late_cycles']}, "
+          f"underruns {s['underruns']}, lost setpoints {s['lost_setpoints']}")
+    print(f"following error: max {s['max_following_error_rad'] * 1e3:.4f} mrad, rms {s['rms_following_error_rad'] * 1e3:.4f} mrad")
+    print(f"final position error (increments): {s['final_position_error_increments']}")
+    if result.jitter is not None:
+        j = s["jitter_ms"]
+        b = s["buffer"]
+        print(f"host cycle jitter over {j['syncs']} SYNCs: median {j['median']:.3f} ms, p99 {j['p99']:.3f} ms, max {j['max']:.3f} ms")
+        print(f"buffer: target {b['target_setpoints']} setpoints, lowest {b['min_level_setpoints']}, "
+              f"depth needed {b['depth_needed_setpoints']} setpoints ({b['depth_needed_setpoints'] * 0.4:.1f} ms); "
+              f"longest gap between top-ups {b['max_topup_gap_ms']:.1f} ms")
+    print(f"recordings in {out}")
