@@ -152,9 +152,9 @@ class SimDrive:
 
     def _reset_communication(self) -> None:
         self.objects.reset(0x1000, 0x1FFF)
-        self.v[(0x1001, 0)] = 0
+        self.v[(0x1018, 4)] = self.node_id          # serial number
         self.cycles_per_sync = self.v[(0x1006, 0)] // CYCLE_US
-        self.sync_seen = False
+        self.sync_armed = False          # SYNC-loss supervision: armed by a SYNC with stream_control 1
         self.cycles_since_sync = 0
         self.hb_next_us = self.time_us
         self.hb_consumer = None          # (node id, timeout us)
@@ -169,6 +169,9 @@ class SimDrive:
 
     def on_nmt(self, command: int) -> None:
         if command == 0x01:
+            if self.nmt != OPERATIONAL:
+                for pdo in self.tpdos:           # CiA 301: the SYNC counters start on entering Operational
+                    pdo.count = 0
             self.nmt = OPERATIONAL
         elif command == 0x02:
             if self.nmt != STOPPED:
@@ -269,6 +272,7 @@ class SimDrive:
         if subindex == 3:
             previous = self.v[(0x2200, 3)]
             if value == 0:
+                self.sync_armed = False
                 self.buffer.clear()
                 self.v[(0x2200, 2)] = 0
                 self.v[(0x2200, 4)] = 0
@@ -349,6 +353,8 @@ class SimDrive:
                 raise SdoAbort(ABORT_PDO_LENGTH_EXCEEDED)
         elif self.v[(index, 0)] != 0:
             raise SdoAbort(ABORT_DEVICE_STATE, "mapping entry while sub 0 != 0")
+        elif value:
+            self._check_mapping(value, receive=index < 0x1A00)
         self.v[(index, subindex)] = value
         self._build_pdos()
 
@@ -404,12 +410,13 @@ class SimDrive:
         """SYNC as CANopen sees it: latched RPDOs act, synchronous TPDOs go out."""
         if self.nmt != OPERATIONAL:
             return
-        self.sync_seen = True
         self.cycles_since_sync = 0
         for pdo in self.rpdos:
             if pdo.latched is not None:
                 data, pdo.latched = pdo.latched, None
                 self._apply_rpdo(pdo, data)
+        if self.v[(0x2200, 3)] == 1:
+            self.sync_armed = True
         for pdo in self.tpdos:
             if not pdo.valid or pdo.trans_type > 240:
                 continue
@@ -672,10 +679,10 @@ class SimDrive:
                 self.fault(EMCY_OVER_TORQUE)
         else:
             self.fe_cycles = self.sat_cycles = 0
-        if self.nmt == OPERATIONAL and self.sync_seen:
+        if self.sync_armed:
             self.cycles_since_sync += 1
-            if (self.state == OPERATION_ENABLED
-                    and self.cycles_since_sync > self.v[(0x2200, 6)] * self.cycles_per_sync):
+            if self.cycles_since_sync > self.v[(0x2200, 6)] * self.cycles_per_sync:
+                self.sync_armed = False
                 self.fault(EMCY_SETPOINT_LOSS)
         if self.hb_consumer and self.hb_last_us is not None:
             if self.time_us - self.hb_last_us > self.hb_consumer[1]:
