@@ -50,17 +50,34 @@ BACKWARD_FRAMES = ((-1.0, -1.0), (1.0, -1.0))
 MAX_SAMPLES = 2_000_000
 
 
+# Patches are kept per combination of forward path, sync sign and backward path,
+# so that the two interpolated patches can be of one kind (close to each other).
+COMBINATIONS = 8
+
+
+@njit(cache=True)
+def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
+    table[combo, 0] = value
+    table[combo, 1] = fi
+    table[combo, 2] = bi
+    table[combo, 3] = p
+    table[combo, 4] = q
+    table[combo, 5] = u_sync
+    table[combo, 6] = a
+    table[combo, 7] = b
+
+
 @njit(cache=True)
 def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, c_table, tol):
-    """The patches of n samples ending closest to the finish from above (hi) and below (lo).
+    """Per combination, the patch of n samples ending closest to the finish from above (hi) and below (lo).
 
     fwd, bwd: (2, L + 1, 3) real states of the forward and backward paths.
-    Returns two patch records; value = +inf / -inf when there is none.
+    Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
-    hi = np.empty(PATCH_FIELDS)
-    lo = np.empty(PATCH_FIELDS)
-    hi[0] = np.inf
-    lo[0] = -np.inf
+    hi = np.empty((COMBINATIONS, PATCH_FIELDS))
+    lo = np.empty((COMBINATIONS, PATCH_FIELDS))
+    hi[:, 0] = np.inf
+    lo[:, 0] = -np.inf
     u_min = limits[0]
     u_max = limits[1]
     tau_min = limits[2]
@@ -99,24 +116,11 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
                         if not ok:
                             continue
                         value = theta_end - target[0] + theta_finish
-                        if value >= theta_finish - tol and value < hi[0]:
-                            hi[0] = value
-                            hi[1] = fi
-                            hi[2] = bi
-                            hi[3] = p
-                            hi[4] = q
-                            hi[5] = u_sync
-                            hi[6] = a
-                            hi[7] = b
-                        if value <= theta_finish + tol and value > lo[0]:
-                            lo[0] = value
-                            lo[1] = fi
-                            lo[2] = bi
-                            lo[3] = p
-                            lo[4] = q
-                            lo[5] = u_sync
-                            lo[6] = a
-                            lo[7] = b
+                        combo = fi * 4 + si * 2 + bi
+                        if value >= theta_finish - tol and value < hi[combo, 0] - tol:
+                            _keep(hi, combo, value, fi, bi, p, q, u_sync, a, b)
+                        if value <= theta_finish + tol and value > lo[combo, 0] + tol:
+                            _keep(lo, combo, value, fi, bi, p, q, u_sync, a, b)
     return hi, lo
 
 
@@ -156,31 +160,85 @@ def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
 
 
 @njit(cache=True)
-def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
-    """Deadbeat correction of the last three controls so the simulated end meets finish.
+def refine_patch(n, patch, fwd, fwd_u, finish, m_back, h, limits, theta0, dtheta, k_table, c_table):
+    """Controls (n,) of a patch made exact under varying dynamics, and where it ends.
 
-    Needed only for varying dynamics, where interpolating two patched paths is
-    not exact; the correction is of the order of the model's variation.
+    The search held k and c at F_p over the window and took the backward path
+    from the finish as shift-invariant. Here the backward path is recomputed
+    from the patch's own end (v, omega_f, tau_f), the window is stepped with the
+    parameters of every sample and its a, b corrected by Newton's method (the
+    held-parameter sensitivities as Jacobian), until v settles. Returns
+    (ok, v, u); ok is False when a or b leave the u limits.
+    """
+    fi = int(patch[1])
+    p = int(patch[3])
+    q = int(patch[4])
+    j = n - p - q - 2
+    u_sync = patch[5]
+    a = patch[6]
+    b = patch[7]
+    value = patch[0]
+    end = finish.copy()
+    k0, c0 = k_c_at(fwd[fi, p, 0], theta0, dtheta, k_table, c_table)
+    for _ in range(8):
+        end[0] = value
+        back, back_u = push_path(end, j, m_back, -1.0, h, limits, theta0, dtheta, k_table, c_table)
+        for _ in range(4):
+            theta = fwd[fi, p, 0]
+            omega = fwd[fi, p, 1]
+            tau = fwd[fi, p, 2]
+            for step in range(q + 2):
+                u = a if step == 0 else (b if step == q + 1 else u_sync)
+                k, c = k_c_at(theta, theta0, dtheta, k_table, c_table)
+                theta, omega, tau = zoh_step(theta, omega, tau, u, h, k, c)
+            total = (back[j, 2] - tau) / h
+            da = ((back[j, 1] - omega) - total * k0 * h * h / 2.0) / (k0 * h * (q + 1) * h)
+            a += da
+            b += total - da
+        moved = theta - back[j, 0]
+        value += moved
+        if abs(moved) <= 1e-14 * max(1.0, abs(value)):
+            break
+    slack = 1e-9 * (limits[1] - limits[0])
+    ok = (limits[0] - slack <= a <= limits[1] + slack and limits[0] - slack <= b <= limits[1] + slack
+          and abs(moved) <= 1e-9 * max(1.0, abs(value)))
+    u = np.empty(n)
+    for i in range(p):
+        u[i] = fwd_u[fi, i]
+    u[p] = a
+    for i in range(q):
+        u[p + 1 + i] = u_sync
+    u[p + q + 1] = b
+    for i in range(j):
+        u[p + q + 2 + i] = back_u[j - 1 - i]
+    return ok, value, u
+
+
+@njit(cache=True)
+def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
+    """Least-norm correction of all controls so that the simulated end meets finish.
+
+    Needed only for varying dynamics, where interpolating two exact patched
+    trajectories is not exact. The correction is spread over every sample
+    (u += J' (J J')^-1 e, J the end state's sensitivity to each control with the
+    parameters held per step), so it is tiny per sample; Gauss-Newton, a few rounds.
     """
     n = u.shape[0]
-    if n < 3:
-        return u
-    for _ in range(3):
+    sens = np.empty((3, n))
+    for _ in range(6):
         x = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
         err = finish - x[n]
-        # sensitivity of the end state to the last three controls, parameters held
-        sens = np.empty((3, 3))
-        for col in range(3):
-            i = n - 3 + col
+        scale = np.array([max(1.0, abs(finish[0])), 1.0, 1.0])
+        if np.all(np.abs(err) <= 1e-14 * scale):
+            break
+        phi = np.eye(3)
+        for i in range(n - 1, -1, -1):
             k, c = k_c_at(x[i, 0], theta0, dtheta, k_table, c_table)
-            d0, d1, d2 = k * h ** 3 / 6.0, k * h * h / 2.0, h
-            remaining = (n - 1 - i) * h
-            sens[0, col] = d0 + d1 * remaining + k * d2 * remaining * remaining / 2.0
-            sens[1, col] = d1 + k * d2 * remaining
-            sens[2, col] = d2
-        du = np.linalg.solve(sens, err)
-        for col in range(3):
-            u[n - 3 + col] += du[col]
+            step_b = np.array([k * h ** 3 / 6.0, k * h * h / 2.0, h])
+            sens[:, i] = phi @ step_b
+            step_a = np.array([[1.0, h, k * h * h / 2.0], [0.0, 1.0, k * h], [0.0, 0.0, 1.0]])
+            phi = phi @ step_a
+        u = u + sens.T @ np.linalg.solve(sens @ sens.T, err)
     return u
 
 
@@ -216,7 +274,7 @@ class _Search:
 
     @staticmethod
     def feasible(hi, lo):
-        return np.isfinite(hi[0]) and np.isfinite(lo[0])
+        return np.isfinite(hi[:, 0]).any() and np.isfinite(lo[:, 0]).any()
 
 
 def first_intersection(x0, finish, h, limits, table, rest_finish):
@@ -275,16 +333,91 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     if one is not None:
         return one, 0
     k_f, c_f = k_c_at(finish[0], theta0, dtheta, k_table, c_table)
-    rest_finish = finish[1] == 0.0 and abs(finish[2] + c_f) <= 1e-15 * max(1.0, abs(c_f))
+    rest_finish = finish[1] == 0.0 and abs(finish[2] + c_f) <= 1e-9 * (limits[3] - limits[2])
     found = first_intersection(x0, finish, h, limits, table, rest_finish)
     if found is None:
         return None
     n, hi, lo, search = found
-    u_hi = patch_controls(n, hi, search.fwd_u, search.bwd_u)
-    u_lo = patch_controls(n, lo, search.fwd_u, search.bwd_u)
-    span = hi[0] - lo[0]
-    weight = 1.0 if span <= 0 else min(1.0, max(0.0, (finish[0] - lo[0]) / span))
-    u = weight * u_hi + (1.0 - weight) * u_lo
+    bracket = _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying)
+    # With varying dynamics the search's held parameters can misjudge N by a sample or two.
+    while bracket is None and varying and n < found[0] + 20:
+        n += 1
+        hi, lo = search.patches(n)
+        bracket = _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying)
+    if bracket is None:
+        return None
+    above, below, controls = bracket
+    u_above = _held_controls(n, above, search, controls)
+    u_below = _held_controls(n, below, search, controls)
+    span = above[1][0] - below[1][0]
+    weight = 1.0 if span <= 0 else min(1.0, max(0.0, (finish[0] - below[1][0]) / span))
+    u = weight * u_above + (1.0 - weight) * u_below
     if varying:
         u = correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table)
-    return u, int(hi[3] if weight >= 0.5 else lo[3])
+    return u, int((above if weight >= 0.5 else below)[1][3])
+
+
+def _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying):
+    """(above, below, refined controls): two candidates of n samples whose ends bracket the finish.
+
+    Candidates are the patches of n samples and, for a rest finish, those of
+    n - 1 samples held one sample at the finish (the neighbours of the thesis'
+    two backward paths, Fig. 3.7). With varying dynamics only patches made
+    exact by `refine_patch` count. None when no two bracket the finish.
+    """
+    theta0, dtheta, k_table, c_table = table
+    candidates = [(n, patch) for patch in np.concatenate([hi, lo])]
+    if rest_finish and n > 2:
+        candidates += [(n - 1, patch) for patch in np.concatenate(search.patches(n - 1))]
+    candidates = [(count, patch) for count, patch in candidates if np.isfinite(patch[0])]
+    controls = {}
+    if varying:
+        exact = []
+        for count, patch in candidates:
+            m_back = BACKWARD_FRAMES[int(patch[2])][0]
+            refined = patch.copy()
+            ok, refined[0], u = refine_patch(count, refined, search.fwd, search.fwd_u, finish, m_back,
+                                             h, limits, theta0, dtheta, k_table, c_table)
+            if ok:
+                exact.append((count, refined))
+                controls[id(refined)] = u
+        # Without two exact patches that bracket the finish, the held-parameter
+        # ones are interpolated and the end corrected (`correct_end`).
+        if _closest_pair(exact, finish[0]) is not None:
+            candidates = exact
+    pair = _closest_pair(candidates, finish[0])
+    return None if pair is None else (*pair, controls)
+
+
+def _closest_pair(candidates, theta_finish):
+    """The candidates ending just above and just below the finish, of one kind where possible.
+
+    Kind: the same forward path, sync sign and backward path (patch fields 1, 2, 5).
+    """
+    def kind(candidate):
+        patch = candidate[1]
+        return (patch[1], patch[2], np.sign(patch[5]))
+
+    best = None
+    for above in candidates:
+        if above[1][0] < theta_finish:
+            continue
+        for below in candidates:
+            if below[1][0] > theta_finish:
+                continue
+            score = (kind(above) != kind(below), above[1][0] - below[1][0])
+            if best is None or score < best[0]:
+                best = (score, above, below)
+    return None if best is None else (best[1], best[2])
+
+
+def _held_controls(n, candidate, search, refined):
+    """n controls of a (count, patch) candidate, held at the finish (u = 0) after its own count.
+
+    refined: controls of patches made exact by `refine_patch`, by id of the patch.
+    """
+    count, patch = candidate
+    u = refined.get(id(patch))
+    if u is None:
+        u = patch_controls(count, patch, search.fwd_u, search.bwd_u)
+    return np.concatenate([u, np.zeros(n - count)])

@@ -112,6 +112,19 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi):
         return top
     if velocity_peak(omega, tau, bottom, h, k, c, u_lo) > w_hi:
         return bottom
+    # While the acceleration torque s1 after this step stays positive the peak is
+    # omega + k h (s0 + (2n + 2) s1 - n (n + 1) U h) / 2 with n whole braking
+    # steps: linear in u for each n. Solve it for the n that is consistent.
+    brake = -u_lo * h
+    s0 = tau + c
+    lead = 2.0 * (w_hi - omega) / (k * h) - s0
+    guess = int(math.sqrt(max(0.0, 2.0 * -u_lo * (w_hi - omega) / k)) / brake)
+    for n in range(max(0, guess - 2), guess + 3):
+        s1 = max(0.0, (lead + n * (n + 1) * brake) / (2.0 * n + 2.0))
+        if math.floor(s1 / brake) == n:
+            u = (s1 - s0) / h
+            if bottom <= u <= top:
+                return u
     lo = bottom
     hi = top
     for _ in range(80):

@@ -1,0 +1,77 @@
+"""`plan`: validate, run lock to first, and return a `Trajectory`."""
+from __future__ import annotations
+
+import numpy as np
+
+from planner.errors import PlannerInputError, PlanningFailed
+from planner.lock_to_first import lock_to_first, simulate
+from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
+from planner.trajectory import Trajectory
+
+# With varying dynamics the windows hold k and c for a few samples; planning
+# against limits this much tighter keeps the result inside the true ones.
+VARYING_MARGIN = 1e-2
+
+
+def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel()) -> Trajectory:
+    """The time-optimal trajectory on the grid h from start to finish ("lock to first", thesis 3.7).
+
+    Raises PlannerInputError for limits that break Eq. 2.34, non-finite numbers,
+    states outside the limits or not recoverable, h <= 0; PlanningFailed if no
+    trajectory is found.
+    """
+    validate_limits(limits)
+    low, high = move_range(start, finish, limits, model)
+    validate_dynamics(model, limits, low, high)
+    validate_state("start", start, limits, model, backward=False)
+    validate_state("finish", finish, limits, model, backward=True)
+    table = model.dynamics_table(low, high)
+    planning_limits = limits.as_array()
+    if model.varying:
+        planning_limits = planning_limits * (1.0 - VARYING_MARGIN)
+    x0 = start.as_array()
+    xf = finish.as_array()
+    found = lock_to_first(x0, xf, float(model.h), planning_limits, table, model.varying)
+    if found is None:
+        raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
+    u, patch_index = found
+    return trajectory_from_controls(x0, u, model, table, patch_index)
+
+
+def trajectory_from_controls(x0, u, model: AxisModel, table, patch_index: int = 0) -> Trajectory:
+    """Simulate u (N,) from x0 through the model's table and wrap it as a Trajectory."""
+    states = simulate(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
+    n = len(u)
+    theta0, dtheta, k_table, c_table = table
+    if len(k_table) == 1:
+        k = np.full(n + 1, k_table[0])
+        c = np.full(n + 1, c_table[0])
+    else:
+        grid = theta0 + dtheta * np.arange(len(k_table))
+        k = np.interp(states[:, 0], grid, k_table)
+        c = np.interp(states[:, 0], grid, c_table)
+    return Trajectory(
+        t=np.arange(n + 1) * model.h,
+        theta=states[:, 0], omega=states[:, 1], tau=states[:, 2],
+        u=np.append(u, 0.0), h=float(model.h), patch_index=patch_index, k=k, c=c)
+
+
+def move_range(start: State, finish: State, limits: Limits, model: AxisModel) -> tuple[float, float]:
+    """Positions the move can visit: start to finish, widened by the braking distance at full speed.
+
+    Varying parameters are tabled over this range (held outside it).
+    """
+    for field, state in (("start", start), ("finish", finish)):
+        for name in ("theta", "omega", "tau"):
+            value = getattr(state, name)
+            if not np.isfinite(value):
+                raise PlannerInputError(f"{field}.{name}", value, "must be a finite number")
+    low, high = min(start.theta, finish.theta), max(start.theta, finish.theta)
+    if not model.varying:
+        return low, high
+    k_low, _ = model.k_and_c(low)
+    speed = max(abs(limits.w_max), abs(limits.w_min))
+    torque = min(abs(limits.tau_max), abs(limits.tau_min))
+    margin = speed * speed / (2.0 * k_low * torque) + speed * torque / min(limits.u_max, -limits.u_min)
+    margin = max(margin, 0.05 * (high - low), 1e-3)
+    return low - margin, high + margin
