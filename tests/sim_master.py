@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import struct
+import time
 from pathlib import Path
 
 import canopen
@@ -21,6 +22,7 @@ class Master:
 
     def __init__(self, channel: str, node_ids=(1,)):
         self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05      # shut down in 50 ms, not canopen's 1 s
         self.network.connect(interface="virtual", channel=channel)
         self.nodes = {}
         for node_id in node_ids:
@@ -54,3 +56,20 @@ class Master:
         """The trace data 0x2302, read by SDO block upload."""
         with self.nodes[node_id].sdo[0x2302].open("rb", block_transfer=True) as stream:
             return stream.read()
+
+
+def wait_for(condition, timeout_s: float = 5.0) -> bool:
+    """Poll `condition` until it holds or the time is up; its last value."""
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.002)
+    return condition()
+
+
+def emcy_codes(node) -> list[int]:
+    """The EMCY codes a canopen RemoteNode has received, once the one awaited has come.
+
+    (canopen's own `emcy.wait` waits for a *new* EMCY and misses one already received.)
+    """
+    wait_for(lambda: node.emcy.log)
+    return [error.code for error in node.emcy.log]

@@ -4,20 +4,12 @@ from __future__ import annotations
 
 import struct
 import threading
-import time
 
 import canopen
 import pytest
 
 from sim_bus import SimRig
-from sim_master import Master, unique_channel
-
-
-def wait_for(condition, timeout_s: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not condition() and time.monotonic() < deadline:
-        time.sleep(0.005)
-    return condition()
+from sim_master import Master, unique_channel, wait_for
 
 
 @pytest.fixture
