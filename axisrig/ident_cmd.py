@@ -1,7 +1,11 @@
 """`axisrig ident ...`: identification fits, d2c, inertia and experiments."""
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
+import os
+import sys
 
 
 def _numbers(items: list[str]) -> list[float]:
@@ -66,6 +70,87 @@ def run_pendulum(args) -> int:
     return 0
 
 
+def _progress_bar(done: int, total: int) -> None:
+    """A one-line bar on stderr (long experiments show progress)."""
+    width = 30
+    filled = width * done // max(total, 1)
+    end = "\n" if done >= total else ""
+    print(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done // max(total, 1):3d} %", end=end, file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _experiment_axis(args):
+    """The ExperimentAxis of --axis on the rig of --config, or on the in-process simulated rig (--sim)."""
+    from axisrig.errors import UserError
+    from drives.config import default_config, load_config
+    from drives.rig import Rig
+    from ident.drive_axis import DriveAxis
+
+    config = load_config(args.config) if args.config else default_config(node_ids=(args.axis,))
+    if args.axis not in config.node_ids:
+        raise UserError(f"ident {args.ident_command}: --axis {args.axis} is not one of the rig's nodes {config.node_ids}")
+    with contextlib.ExitStack() as stack:
+        if args.sim:
+            from sim_bus import SimRig
+
+            channel = f"axisrig-ident-{os.getpid()}"
+            config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel))
+            stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=args.config))
+        rig = stack.enter_context(Rig.open(config))
+        yield DriveAxis(rig, args.axis)
+
+
+def _run_experiment(args, experiment, settings) -> int:
+    from pathlib import Path
+
+    out = Path(args.out)
+    model_path = out / f"axis{args.axis}.yaml"
+    with _experiment_axis(args) as axis:
+        report = experiment(axis, settings, out, model_path, _progress_bar)
+    report["model_file"] = str(model_path)
+    _print(report, args.json)
+    return 0
+
+
+def run_prbs(args) -> int:
+    from ident.experiments import prbs_experiment
+    from ident.prbs_session import PrbsSettings
+
+    settings = PrbsSettings(amplitude_nm=args.amplitude, hold_samples=args.hold, samples=args.samples,
+                            records=args.records, seed=args.seed, k_nm_per_rad=args.k,
+                            damping_nm_s_per_rad=args.damping)
+    return _run_experiment(args, prbs_experiment, settings)
+
+
+def run_oscillation(args) -> int:
+    from ident.experiments import oscillation_experiment
+    from ident.oscillation_session import OscillationSettings
+
+    settings = OscillationSettings(amplitude_rad=args.amplitude, frequencies_hz=tuple(args.frequencies),
+                                   periods=args.periods)
+    return _run_experiment(args, oscillation_experiment, settings)
+
+
+def run_friction(args) -> int:
+    from ident.experiments import friction_experiment
+    from ident.friction_session import FrictionSettings
+
+    settings = FrictionSettings(start_rad=args.start, end_rad=args.end, low_speed_rad_s=args.low_speed,
+                                high_speed_rad_s=args.high_speed)
+    return _run_experiment(args, friction_experiment, settings)
+
+
+def _experiment_parser(commands, name: str, help_text: str, run):
+    parser = commands.add_parser(name, help=help_text)
+    parser.add_argument("--config", help="rig configuration YAML (default: the IRB 340 defaults)")
+    parser.add_argument("--sim", action="store_true", help="run on the simulated rig, in-process")
+    parser.add_argument("--axis", type=int, default=1, help="node id of the axis")
+    parser.add_argument("--out", default="ident-out", help="directory for recordings, report, figures, axis model")
+    parser.add_argument("--json", action="store_true")
+    parser.set_defaults(run=run)
+    return parser
+
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser("ident", help="identify an axis: fits, d2c, inertia, experiments")
     commands = parser.add_subparsers(dest="ident_command", required=True, parser_class=type(parser))
@@ -91,6 +176,35 @@ def register(subparsers) -> None:
     d2c.add_argument("--torque-constant", type=float, default=1.0, help="output scale (Nm/A)")
     d2c.add_argument("--json", action="store_true")
     d2c.set_defaults(run=run_d2c)
+
+    from ident.friction_session import FrictionSettings
+    from ident.oscillation_session import OscillationSettings
+    from ident.prbs_session import PrbsSettings
+
+    prbs = _experiment_parser(commands, "prbs", "PRBS torque excitation, LS/IV fits of the current loop", run_prbs)
+    defaults = PrbsSettings()
+    prbs.add_argument("--amplitude", type=float, default=defaults.amplitude_nm, help="tau_amp, Nm")
+    prbs.add_argument("--hold", type=int, default=defaults.hold_samples, help="samples of 0.1 ms per PRBS bit")
+    prbs.add_argument("--samples", type=int, default=defaults.samples, help="samples per record")
+    prbs.add_argument("--records", type=int, default=defaults.records)
+    prbs.add_argument("--seed", type=int, default=defaults.seed, help="PRBS register start state")
+    prbs.add_argument("--k", type=float, default=defaults.k_nm_per_rad, help="mean shift of Eq. 3.1, Nm/rad")
+    prbs.add_argument("--damping", type=float, default=defaults.damping_nm_s_per_rad, help="Nm s/rad (0: Eq. 3.1)")
+
+    oscillation = _experiment_parser(commands, "oscillation", "inertia from a sinusoidal oscillation (Eq. 2.26)",
+                                     run_oscillation)
+    defaults = OscillationSettings()
+    oscillation.add_argument("--amplitude", type=float, default=defaults.amplitude_rad, help="rad (arm)")
+    oscillation.add_argument("--frequencies", type=float, nargs="+", default=list(defaults.frequencies_hz), help="Hz")
+    oscillation.add_argument("--periods", type=int, default=defaults.periods, help="periods evaluated per frequency")
+
+    friction = _experiment_parser(commands, "friction", "friction maps at low and high speed, feedforward table",
+                                  run_friction)
+    defaults = FrictionSettings()
+    friction.add_argument("--start", type=float, default=defaults.start_rad, help="rad (arm)")
+    friction.add_argument("--end", type=float, default=defaults.end_rad, help="rad (arm)")
+    friction.add_argument("--low-speed", type=float, default=defaults.low_speed_rad_s, help="rad/s (arm)")
+    friction.add_argument("--high-speed", type=float, default=defaults.high_speed_rad_s, help="rad/s (arm)")
 
     pendulum = commands.add_parser("pendulum", help="inertia from pendulum timings (or an eigenfrequency)")
     pendulum.add_argument("--time", type=float, action="append", help="total time T of one run, s (repeat)")

@@ -29,7 +29,7 @@ class FrictionSettings:
     end_rad: float = 0.2                          # two ripple periods of a 33:1 gear's motor turn
     low_speed_rad_s: float = float(np.deg2rad(2.18))   # thesis Fig. 4.1
     high_speed_rad_s: float = float(np.deg2rad(43.64))
-    run_up_rad: float = 0.01
+    run_up_rad: float = 0.05                     # the speed loop settles before the range
     bin_width_rad: float = float(BIN_WIDTH_RAD)
 
     def check(self) -> None:
@@ -44,10 +44,12 @@ class FrictionSettings:
 
 @dataclass(frozen=True)
 class FrictionPass:
-    """One constant-speed pass: its map and the rms torque left to the feedback (Nm)."""
+    """One constant-speed pass: the map of the measured torque, the map of the torque left to the
+    feedback (torque demand minus feedforward) and that torque's rms (Nm)."""
 
     name: str
     friction: FrictionMap
+    feedback: FrictionMap
     feedback_rms_nm: float
 
 
@@ -71,9 +73,12 @@ def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: floa
     offset = len(approach)
     cruising = window(trace, (offset + cruise.start) * axis.cycle_s, (offset + cruise.stop) * axis.cycle_s)
     # Measured torque = what the axis needs; torque demand minus feedforward = the feedback's share.
-    return FrictionPass(name, friction_map(cruising["theta_rad"], cruising["tau_nm"], cruising["omega_rad_s"],
-                                           settings.bin_width_rad),
-                        rms(cruising["tau_ref_nm"] - cruising["tau_ff_nm"]))
+    feedback = cruising["tau_ref_nm"] - cruising["tau_ff_nm"]
+    return FrictionPass(name,
+                        friction_map(cruising["theta_rad"], cruising["tau_nm"], cruising["omega_rad_s"],
+                                     settings.bin_width_rad),
+                        friction_map(cruising["theta_rad"], feedback, cruising["omega_rad_s"], settings.bin_width_rad),
+                        rms(feedback))
 
 
 def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,

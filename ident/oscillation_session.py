@@ -23,8 +23,9 @@ RETURN_S = 0.2  # back to theta_0 after each frequency
 
 @dataclass(frozen=True)
 class OscillationSettings:
-    amplitude_rad: float = 0.038                 # thesis Table 4.3
-    frequencies_hz: tuple = (15.0, 10.0, 5.0)
+    # Thesis Table 4.3: 0.038 rad at 15, 10, 5 Hz; the default rig's 2 rad/s limit allows 0.03 rad at 10 Hz.
+    amplitude_rad: float = 0.03
+    frequencies_hz: tuple = (10.0, 7.5, 5.0)
     periods: int = 10                            # traced, at full amplitude
     ramp_periods: int = 3
     alpha: float = ALPHA

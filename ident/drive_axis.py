@@ -1,0 +1,91 @@
+"""The experiments' axis interface on one drive of a `drives.Rig` (the rig, or sim_bus's SimRig).
+
+Torque mode is CiA 402 cyclic synchronous torque (0x6060 = 10) with the
+target torque 0x6071 written per PRBS bit; position mode is the rig's
+buffered stream (mode 8), which traces the whole motion. Trace signals
+(drives/PROTOCOL.md): 1 position, 2 velocity, 3 torque reference, 4 torque actual.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drives.config import DRIVE_CYCLE_S
+from drives.stream import StreamOptions
+
+from ident.errors import ExperimentConfigError
+
+CSP, CST = 8, 10
+TRACE_SIGNALS = (1, 2, 3, 4)
+TRACE_TICK_S = 1e-4
+
+
+@dataclass(frozen=True)
+class Motion:
+    """What the rig's stream needs of a trajectory: targets and feedforward per drive cycle."""
+
+    theta: np.ndarray
+    tau: np.ndarray
+    h: float = DRIVE_CYCLE_S
+
+
+def _trace_dict(t_s, data: np.ndarray) -> dict:
+    return {"t_s": np.asarray(t_s, float), "theta_rad": data[:, 0], "omega_rad_s": data[:, 1],
+            "tau_ref_nm": data[:, 2], "tau_nm": data[:, 3]}
+
+
+class DriveAxis:
+    """ExperimentAxis for node `node_id` of an open `drives.Rig`."""
+
+    cycle_s = DRIVE_CYCLE_S
+
+    def __init__(self, rig, node_id: int):
+        self.rig = rig
+        self.node_id = node_id
+        self.drive = rig.drive(node_id)
+        self.scaling = rig.scalings[node_id]
+        self.gear = self.scaling.gear
+        self._mode = CSP
+        self._trace_sample_s = TRACE_TICK_S
+
+    def state(self) -> tuple[float, float]:
+        return (float(self.scaling.to_rad(self.drive.read_at(0x6064))),
+                float(self.scaling.to_rad(self.drive.read_at(0x606C))))
+
+    def arm_trace(self, sample_time_s: float, samples: int) -> None:
+        ticks = int(round(sample_time_s / TRACE_TICK_S))
+        self.drive.configure_trace(list(TRACE_SIGNALS), ticks, samples, trigger_mode=0)
+        self.drive.arm_trace()
+        self._trace_sample_s = ticks * TRACE_TICK_S
+
+    def upload_trace(self) -> dict[str, np.ndarray]:
+        data = self.drive.upload_trace(len(TRACE_SIGNALS))
+        return _trace_dict(self._trace_sample_s * np.arange(len(data)), data)
+
+    def _set_mode(self, mode: int) -> None:
+        if self._mode != mode:
+            self.drive.set_mode(mode)
+            self._mode = mode
+
+    def apply_torque(self, tau_nm: float, cycles: int) -> tuple[float, float]:
+        if self._mode != CST:
+            self.drive.write_at(0x6071, 0, 0)
+            self._set_mode(CST)
+            self.drive.enable()
+        self.drive.write_at(0x6071, 0, int(self.scaling.to_per_mille(tau_nm)))
+        self.rig.settle(cycles * self.cycle_s)
+        return self.state()
+
+    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
+        self._set_mode(CSP)
+        options = StreamOptions(trace_signals=TRACE_SIGNALS, log=lambda line: None, settle_s=0.0)
+        result = self.rig.stream({self.node_id: Motion(np.asarray(theta_rad, float), np.asarray(tau_ff_nm, float))},
+                                 options)
+        if result.stopped_by:
+            raise ExperimentConfigError(f"node {self.node_id}: the experiment's motion stopped: {result.stopped_by}")
+        outcome = result.axes[self.node_id]
+        # The stream's trace starts one tick after the stream; t_s = 0 at its first cycle.
+        data = np.column_stack([outcome.trace[name] for name in
+                                ("position_rad", "velocity_rad_s", "torque_reference_nm", "torque_actual_nm")])
+        return _trace_dict(outcome.trace_time_s - TRACE_TICK_S, data)
