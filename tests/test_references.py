@@ -87,6 +87,17 @@ def test_lp_against_ruckig_on_random_cases():
     assert set(differences) <= {0, 1}
 
 
+def test_lp_search_finds_the_first_feasible_count_when_both_states_move():
+    """Moving start and finish: feasibility need not be monotone in N, so no N in the 8 below may be feasible."""
+    moving = [c for c in RANDOM_SAMPLE if c.start[1] != 0.0 and c.finish[1] != 0.0][:3]
+    assert moving
+    for case in moving:
+        result = optimum(case)
+        for n in range(max(1, result.samples - 8), result.samples):
+            assert input_for_samples(case.start, case.finish, case.limits, case.k, case.tau_ext, case.h, n,
+                                     mode="outer") is None
+
+
 def test_lp_outer_approximation_is_never_above_the_exact_count():
     for case in RANDOM_SAMPLE[:8]:
         result = optimum(case)
