@@ -23,22 +23,31 @@ are variable bounds. This sparse form is the same problem as "states as
 affine functions of u" but costs O(N) instead of O(N^2) nonzeros.
 
 omega between samples: within a step omega(s) = omega_k + k (tau_k + c) s +
-k u_k s^2 / 2 is quadratic in s. The LP enforces the omega limits at
-s = h/4, h/2, 3h/4 as well as at the samples, an OUTER approximation of the
-continuous constraint: a quadratic can exceed its values at checkpoints
-h/4 apart by at most k |u| h^2 / 128 (a few 1e-6 relative at the thesis'
-numbers). The LP's count is therefore never larger than the count for the
-exact continuous constraint; `check_limits` measures the exact peak, and the
-result reports it (`max_violation`) so that a consumer can see the gap.
+k u_k s^2 / 2 is quadratic in s. The search LP ("outer") enforces the omega
+limits at s = h/4, h/2, 3h/4 as well as at the samples: an OUTER
+approximation of the continuous constraint (a quadratic can exceed its values
+at checkpoints h/4 apart by up to k |u| h^2 / 128, a few 1e-6 relative at the
+thesis' numbers), so its count is never above the exact one and its
+infeasibility is a proof. At the count it finds, an "inner" LP (sufficient:
+the checkpoints tightened by that bend) or, failing that, an "exact" LP
+(cutting planes at the actual peaks) confirms a trajectory that keeps omega
+inside its limits between samples exactly; if neither can, the next count is
+tried. `outer_samples` and `samples` report both counts (equal in every case
+seen so far). `check_limits` measures the exact peaks independently.
 
 Search over N. When the start or the finish is at rest (omega = 0, tau = -c)
 feasibility is monotone in N (one can wait there with u = 0), so the search
 gallops up from a lower bound and bisects. Otherwise feasibility need not be
 monotone (ruckig's "blocked intervals": no trajectory for some durations),
-so it scans every N upward from the lower bound. The lower bound is the
-time-optimum of the double integrator (acceleration limits k (tau_lim + c),
-velocity limits widened by the outer-approximation margin, no jerk limit), a
-relaxation of the LP, and the time u needs to take tau to the finish torque.
+so it tries every N upward from the lower bound. The lower bound
+(`lower_bound_samples`) comes from three relaxations with closed-form
+reachable sets: theta as a double integrator (torque and velocity limits, no
+jerk), omega as one (jerk and torque limits), theta as a triple integrator
+with the jerk limit alone.
+
+Tolerances: HiGHS works to LP_TOLERANCE on the scaled problem; the returned u
+is corrected to land the re-simulated trajectory on the finish (rounding
+level), and `max_violation` reports what is left (~1e-10 relative).
 """
 from __future__ import annotations
 
@@ -109,16 +118,37 @@ def zoh_simulate(start, u, k: float, c: float, h: float) -> tuple[np.ndarray, np
     return theta, omega, tau
 
 
+def _per_step(value, steps: int):
+    """A float, or an array of one value per step (N; N+1 as a Trajectory's k and c, the last unused)."""
+    value = np.asarray(value, float)
+    return value if value.ndim == 0 else value[:steps]
+
+
+def omega_peaks(omega, tau, u, k, c, h: float):
+    """Per step: omega's extremum inside the step (rad/s), its time s into the step (s), and whether 0 < s < h.
+
+    omega(s) = omega_k + a s + j s^2 / 2 with a = k (tau_k + c), j = k u_k has
+    its extremum omega_k - a^2 / (2 j) at s = -a / j. omega, tau: N+1
+    samples; u: N inputs; k, c: floats or N values.
+    """
+    a, j = k * (tau[:-1] + c), k * np.asarray(u, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_peak = np.where(j != 0.0, -a / j, -1.0)
+    inside = (s_peak > 0.0) & (s_peak < h)
+    peak = np.where(inside, omega[:-1] - a**2 / (2.0 * np.where(inside, j, 1.0)), omega[:-1])
+    return peak, s_peak, inside
+
+
 def check_limits(states, u, limits, k, c, h: float) -> float:
     """Largest relative limit violation of a sampled ZOH trajectory (0 when every limit holds).
 
     states: (theta, omega, tau) arrays of N+1 samples, or an object with those
     attributes (a Trajectory); u: N inputs (Nm/s), or N+1 with u[N] unused.
     k = gear / inertia and c = tau_ext: floats, or arrays of N values, one per
-    step (varying dynamics, evaluated at the step's start). Each violation is
-    divided by the magnitude of its limit pair, max(|min|, |max|). omega is
-    checked exactly between samples: the peak of omega_k + a s + j s^2 / 2
-    (a = k (tau_k + c), j = k u_k) at s = -a / j when that lies inside the step.
+    step (varying dynamics, evaluated at the step's start; a Trajectory's N+1
+    values are accepted). Each violation is divided by the magnitude of its
+    limit pair, max(|min|, |max|). omega is checked exactly between samples
+    (`omega_peaks`).
     """
     if all(hasattr(states, n) for n in ("theta", "omega", "tau")):
         omega, tau = np.asarray(states.omega, float), np.asarray(states.tau, float)
@@ -127,13 +157,8 @@ def check_limits(states, u, limits, k, c, h: float) -> float:
     lim = as_limits(limits)
     steps = len(omega) - 1
     u = np.asarray(u, float)[:steps]
-    a = np.asarray(k, float) * (tau[:-1] + np.asarray(c, float))
-    j = np.asarray(k, float) * u
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_peak = np.where(j != 0.0, -a / j, -1.0)
-    inside = (s_peak > 0.0) & (s_peak < h)
-    omega_peak = omega[:-1][inside] - a[inside] ** 2 / (2.0 * j[inside])
-    omega_all = np.concatenate([omega, omega_peak])
+    peak, _, inside = omega_peaks(omega, tau, u, _per_step(k, steps), _per_step(c, steps), h)
+    omega_all = np.concatenate([omega, peak[inside]])
 
     def excess(values, name):
         lo, hi = getattr(lim, name + "_min"), getattr(lim, name + "_max")
@@ -322,13 +347,8 @@ class _StepLP:
 
 
 def _omega_peak_excess(lp: _StepLP, x):
-    """Per step: (relative excess of the exact omega peak over its limit, time s of the peak in the step)."""
-    u, tau, omega = lp.values(x, "u"), lp.values(x, "tau"), lp.values(x, "omega")
-    a, j = lp.k * (tau[:-1] + lp.c), lp.k * u
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_peak = np.where(j != 0.0, -a / j, -1.0)
-    inside = (s_peak > 0.0) & (s_peak < lp.h)
-    peak = np.where(inside, omega[:-1] - a**2 / (2.0 * np.where(inside, j, 1.0)), 0.0)
+    """Per step: (relative excess of the exact omega peak over its limit or -inf, time s of the peak in the step)."""
+    peak, s_peak, inside = omega_peaks(lp.values(x, "omega"), lp.values(x, "tau"), lp.values(x, "u"), lp.k, lp.c, lp.h)
     excess = np.maximum(peak - lp.lim.w_max, lp.lim.w_min - peak) / lp.lim.scale("w")
     return np.where(inside, excess, -np.inf), s_peak
 

@@ -6,6 +6,7 @@ tau 0.5 Nm, w 2 rad/s take 12 / 82 / 106 samples, 1 rad with u 2000 Nm/s,
 tau 10 Nm, w 30 rad/s is feasible in 119 samples (ruckig: 47.42 ms).
 """
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -123,6 +124,20 @@ def test_check_limits_finds_omega_peaking_between_samples():
     assert states[1][1] < 1.915  # both samples are inside
     peak = 1.9 + (k * 0.5) ** 2 / (2 * k * 2000.0)
     assert check_limits(states, [-2000.0], limits, k, 0.0, h) == pytest.approx((peak - 1.915) / 2.0)
+
+
+def test_check_limits_reads_a_trajectory_with_per_sample_dynamics():
+    """A Trajectory-like object (u[N] = 0, k and c at the N+1 samples): the one step above, k given per sample."""
+    k, h = 330.0, 4e-4
+    limits = (2000.0, -2000.0, 0.5, -0.5, 1.915, -2.0)
+    theta, omega, tau = zoh_simulate((0.0, 1.9, 0.5), [-2000.0], k, 0.0, h)
+    trajectory = SimpleNamespace(theta=theta, omega=omega, tau=tau, u=np.array([-2000.0, 0.0]))
+    peak = 1.9 + (k * 0.5) ** 2 / (2 * k * 2000.0)
+    per_sample = check_limits(trajectory, trajectory.u, limits, np.array([k, k]), np.zeros(2), h)
+    assert per_sample == pytest.approx((peak - 1.915) / 2.0)
+    # Twice the k in that step doubles the rise to the peak (the samples are taken as given).
+    stiffer = check_limits(trajectory, trajectory.u, limits, np.array([2 * k, k]), np.zeros(2), h)
+    assert stiffer == pytest.approx((1.9 + 2 * (peak - 1.9) - 1.915) / 2.0)
 
 
 def test_check_limits_measures_u_and_tau_relative_to_their_limits():
