@@ -104,6 +104,9 @@ class RigConfig:
     heartbeat_period_s: float = 0.1
     host_node_id: int = 127
     buffer_target_setpoints: int = 128
+    # 0x2200:6: empty-buffer cycles (and SYNC periods without SYNC) a drive tolerates before
+    # quick-stopping. 10 (4 ms) rides out the millisecond hiccups of a Python host on a busy machine.
+    missed_cycles_allowed: int = 10
     timeouts: Timeouts = field(default_factory=Timeouts)
 
     @property
@@ -179,6 +182,7 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
         heartbeat_period_s=top.number("heartbeat_period_s", RigConfig.heartbeat_period_s, 0.01, 60.0),
         host_node_id=top.integer("host_node_id", RigConfig.host_node_id, 1, 127),
         buffer_target_setpoints=top.integer("buffer_target_setpoints", RigConfig.buffer_target_setpoints, 8, 65535),
+        missed_cycles_allowed=top.integer("missed_cycles_allowed", RigConfig.missed_cycles_allowed, 1, 255),
         timeouts=timeouts,
     )
     top.no_others()

@@ -71,6 +71,11 @@ class Parameter:
     def address(self) -> str:
         return f"0x{self.index:04X}:{self.subindex}"
 
+    def format(self, value) -> str:
+        """`value unit`, REAL32 to its 7 significant digits."""
+        text = f"{value:.7g}" if isinstance(value, float) else str(value)
+        return f"{text} {self.unit}".rstrip()
+
     def range(self) -> tuple[float, float]:
         """The allowed values: the EDS LowLimit/HighLimit within the data type's range."""
         low, high = _INTEGER_RANGES.get(self.variable.data_type, (-math.inf, math.inf))

@@ -34,8 +34,8 @@ def plot_stream(result, path: str | Path) -> None:
         torque.set_xlabel("time (s)")
         position.legend(loc="best")
         torque.legend(loc="best")
-    figure.suptitle(f"stream: {result.cycles} cycles, peak following error "
-                    f"{result.max_following_error_rad * 1e3:.3f} mrad, stopped by {result.stopped_by}")
+    figure.suptitle(f"{result.cycles} cycles, peak following error {result.max_following_error_rad * 1e3:.3f} mrad"
+                    + (f"\nstopped by {result.stopped_by}" if result.stopped_by else ""), fontsize=10)
     figure.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

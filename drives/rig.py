@@ -99,6 +99,7 @@ class Rig:
             for pdo in (TPDO1_FLOW, TPDO2_ACTUALS):
                 drive.configure_pdo(pdo, transmission_type=self.config.monitor_every_syncs)
             drive.write_at(0x1006, 0, int(round(self.config.sync_period_s * 1e6)))
+            drive.write_at(0x2200, 6, self.config.missed_cycles_allowed)
             drive.set_mode(CSP_MODE)
         for drive in self.drives.values():
             drive.nmt("OPERATIONAL")

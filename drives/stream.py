@@ -222,6 +222,7 @@ class _Streamer:
             try:
                 self._prefill_and_start()
                 self._loop()
+                self.timing = self.rig.sync.end_measure()
             except KeyboardInterrupt:
                 self.stopped_by = "SIGINT"
             except DrivesError as error:
@@ -343,9 +344,20 @@ class _Streamer:
         for reports in sets:
             for report in reports:
                 if report.statusword & cia402.FAULT_BIT and self.stopped_by is None:
-                    self.stopped_by = f"node {report.node_id}: fault (statusword 0x{report.statusword:04X})"
+                    self.stopped_by = self._fault_reason(report.node_id, report.statusword)
             if self.options.on_progress is not None:
                 self.options.on_progress(min(1.0, reports[0].sync * 2 / max(1, self.cycles)))
+
+    def _fault_reason(self, node: int, statusword: int) -> str:
+        """The EMCY that explains a fault bit, waiting a little for it (it may trail the TPDO)."""
+        drive = self.rig.drive(node)
+        deadline = time.monotonic() + 0.2
+        while not drive.emergencies() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        emergencies = drive.emergencies()
+        if emergencies:
+            return str(emergencies[0])
+        return f"node {node}: fault (statusword 0x{statusword:04X}, error code 0x{drive.read_at(0x603F):04X})"
 
     def _check_faults(self) -> None:
         if self.interrupted.is_set():
@@ -434,23 +446,24 @@ class _Streamer:
         for node in self.nodes:
             axes[node] = self._axis_outcome(node)
         sync = self.rig.sync
+        jitter, missed, late = getattr(self, "timing", None) or sync.end_measure()
         streamed = min(self.consumed, self.cycles)
-        errors = [a for a in axes.values()]
+        outcomes = list(axes.values())
         self._save(axes)
         return StreamResult(
             cycles=streamed,
-            missed_cycles=sync.missed,
-            late_cycles=sync.late,
-            underruns=sum(a.underruns for a in errors),
-            lost_setpoints=sum(a.setpoints_sent - a.setpoints_received for a in errors),
-            max_following_error_rad=max(a.max_following_error_rad for a in errors),
-            rms_following_error_rad=float(np.sqrt(np.mean([a.rms_following_error_rad ** 2 for a in errors]))),
+            missed_cycles=missed,
+            late_cycles=late,
+            underruns=sum(a.underruns for a in outcomes),
+            lost_setpoints=sum(a.setpoints_sent - a.setpoints_received for a in outcomes),
+            max_following_error_rad=max(a.max_following_error_rad for a in outcomes),
+            rms_following_error_rad=float(np.sqrt(np.mean([a.rms_following_error_rad ** 2 for a in outcomes]))),
             bus_load=load.percent,
             bus_load_summary=load.summary(),
             duration_s=streamed * DRIVE_CYCLE_S,
             stopped_by=self.stopped_by,
             realtime=sync.realtime,
-            jitter=sync.jitter(),
+            jitter=jitter,
             min_buffer_level=self.min_level,
             buffer_target_setpoints=self.target,
             max_topup_gap_s=self.max_gap_s,

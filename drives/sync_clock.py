@@ -4,16 +4,18 @@
   one whenever its loop is ready for the next communication cycle: a run is a
   pure function of the frames sent, however slow the machine.
 - `RealtimeSync`: a thread sends SYNC every period on the wall clock (absolute
-  deadlines, so no drift) and records how late each one went out: the host's
-  cycle jitter. A deadline missed by a whole period is skipped (the drives' own
-  clocks do not wait for the host) and counted as missed; one sent more than half
-  a period late counts as late.
+  deadlines, so no drift) and records how late it woke for each one: the host's
+  cycle jitter. Deadlines passed by a whole period are skipped (the drives' own
+  clocks do not wait for the host) and counted as missed, the SYNC goes out at
+  once for the latest; one sent more than half a period late counts as late.
+  The thread asks for real-time scheduling (SCHED_FIFO) and runs without it if refused.
 
 Both count every SYNC since the drives entered Operational (`count`): TPDO
 reports go out at multiples of their transmission type of that count.
 """
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -64,8 +66,18 @@ class LockstepSync:
     def begin_measure(self) -> None:
         self.missed = self.late = 0
 
-    def jitter(self) -> Jitter | None:
-        return None
+    def end_measure(self) -> tuple[Jitter | None, int, int]:
+        """(jitter, missed, late) since `begin_measure`: no wall clock in lockstep, nothing missed or late."""
+        return None, self.missed, self.late
+
+
+def _raise_priority() -> str:
+    """Real-time scheduling (SCHED_FIFO) for the calling thread where the OS allows it; what it got."""
+    try:
+        os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(10))
+        return "SCHED_FIFO"
+    except (AttributeError, OSError):
+        return "normal"
 
 
 class RealtimeSync:
@@ -90,6 +102,7 @@ class RealtimeSync:
         self._lateness: list[float] | None = None   # recorded between begin_measure() and jitter()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.priority = "not started"
 
     def reset_count(self) -> None:
         with self.lock:
@@ -109,6 +122,7 @@ class RealtimeSync:
         self._thread.start()
 
     def _run(self) -> None:
+        self.priority = _raise_priority()
         started = time.perf_counter()
         k = 0
         while not self._stop.is_set():
@@ -119,17 +133,17 @@ class RealtimeSync:
             with self.lock:
                 now = time.perf_counter()
                 late = now - deadline
-                if late >= self.period_s:
-                    skipped = int(late // self.period_s)
-                    self.missed += skipped
-                    k += skipped
-                    continue
+                # Woken a whole period late or more: those deadlines are gone (the drives'
+                # clocks did not wait); send for the latest one now.
+                skipped = int(late // self.period_s)
+                self.missed += skipped
+                k += skipped
                 self.network.send_message(SYNC_COB_ID, b"")
                 self.count += 1
                 self._sent_at.append((self.count, now, time.time()))
                 if self._lateness is not None:
                     self._lateness.append(late)
-                if late > 0.5 * self.period_s:
+                if late - skipped * self.period_s > 0.5 * self.period_s:
                     self.late += 1
             k += 1
 
@@ -157,6 +171,8 @@ class RealtimeSync:
             self._thread = None
             sys.setswitchinterval(self._old_switch_interval)
 
-    def jitter(self) -> Jitter | None:
+    def end_measure(self) -> tuple[Jitter | None, int, int]:
+        """(jitter, missed, late) since `begin_measure`; stops recording."""
         with self.lock:
-            return Jitter.of(np.asarray(self._lateness or []))
+            lateness, self._lateness = self._lateness or [], None
+            return Jitter.of(np.asarray(lateness)), self.missed, self.late

@@ -1,0 +1,20 @@
+# An axisrig rig configuration (drives/config.py checks every field on load).
+# Units: positions rad (arm), velocities rad/s (arm), torques Nm (motor), u = dtau/dt Nm/s, times s.
+bus:
+  interface: virtual        # passed through to python-can: socketcan, pcan, kvaser, ...
+  channel: axisrig-sim      # can0 on a SocketCAN rig
+  bitrate: 1000000
+# eds: axisrig_drive.eds    # default: the one in drives/
+sync_period_s: 0.0008       # 0x1006: two 0.4 ms drive cycles per SYNC
+monitor_every_syncs: 50     # TPDO reports every 40 ms
+buffer_target_setpoints: 128
+# 0x2200:6. The in-process simulation in real time on a busy 2-core machine is itself
+# late by several ms at times and then runs its cycles back to back, so give it room.
+missed_cycles_allowed: 30
+timeouts: {sdo_s: 0.5, boot_s: 2.0, state_change_s: 1.0, monitor_s: 2.0}
+axes:
+  - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,
+     limits: {u_max: 100, tau_max: 0.5, omega_max: 2.0, position_min: -1.0, position_max: 1.0}}
+  - {node_id: 2, name: upper2, inertia: 0.22}
+  - {node_id: 3, name: upper3, inertia: 0.22}
+  - {node_id: 4, name: middle, inertia: 0.0225}   # or model_file: middle-model.yaml (identified)

@@ -1,0 +1,27 @@
+"""The host's rig against simulated drives in lockstep, on a virtual bus channel of its own."""
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+
+from sim_bus import SimRig
+
+from drives.config import default_config
+from drives.rig import Rig
+
+_channels = itertools.count()
+
+
+def unique_channel(name: str) -> str:
+    return f"drives-test-{name}-{os.getpid()}-{next(_channels)}"
+
+
+@contextlib.contextmanager
+def sim_and_rig(name: str, node_ids=(1, 2, 3, 4), sim_config=None, config=None):
+    """(SimRig, Rig) on a fresh channel; the rig's config defaults to the IRB 340 rig."""
+    channel = unique_channel(name)
+    config = config or default_config(node_ids=node_ids, channel=channel)
+    with SimRig(channel=channel, node_ids=list(node_ids), config=sim_config, lockstep=True) as sim:
+        with Rig.open(config) as rig:
+            yield sim, rig

@@ -1,0 +1,62 @@
+"""Streaming to the simulated rig in lockstep (issue 4, Must show 1 and 2)."""
+import numpy as np
+import pytest
+
+from drives.stream import StreamOptions
+from drives.trajectory_file import join
+from planner import State, plan
+from tests.drives_sim import sim_and_rig
+
+QUIET = dict(log=lambda line: None)
+
+
+def planned(axis, start, finish):
+    return plan(State(start), State(finish), axis.planner_limits, axis.model)
+
+
+def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_tenth():
+    """Thesis 2.3: with the torque fed forward the loops have little left to correct.
+
+    The thesis' 0.05 rad rest-to-rest step (u 100 Nm/s, tau 0.5 Nm, omega 2 rad/s) on the
+    default plant (I = 0.22 kg m^2, gear 33, friction the planner does not know).
+    """
+    with sim_and_rig("ff", node_ids=(1,)) as (sim, rig):
+        axis = rig.config.axis(1)
+        there, back = planned(axis, 0.0, 0.05), planned(axis, 0.05, 0.0)
+        with_ff = rig.stream({1: there}, StreamOptions(settle_s=1.0, **QUIET))
+        rig.stream({1: back}, StreamOptions(settle_s=1.0, trace_signals=None, **QUIET))
+        without = rig.stream({1: there}, StreamOptions(feedforward=False, settle_s=1.0, **QUIET))
+    for result in (with_ff, without):
+        assert result.stopped_by is None and result.underruns == 0 and result.lost_setpoints == 0
+        assert result.cycles == there.samples + 1          # 143 samples, whole frames
+        # commanded and actual agree at the end within one encoder increment
+        final = result.axes[1]
+        assert abs(final.final_actual_increments - final.final_target_increments) <= 1
+    assert without.max_following_error_rad > 5e-3                        # 9.3 mrad measured
+    assert with_ff.max_following_error_rad <= 0.1 * without.max_following_error_rad   # 0.79 mrad measured
+    trace = with_ff.axes[1].trace
+    assert trace["position_rad"][-1] == pytest.approx(0.05, abs=2 * np.pi / (65536 * 33))
+
+
+def test_four_axes_for_60_s_of_motion_in_lockstep():
+    """60 s of back-and-forth moves on all four axes: nothing missed, late or underrun; bus load <= 80 %."""
+    with sim_and_rig("sixty") as (sim, rig):
+        trajectories = {}
+        for node in rig.config.node_ids:
+            axis = rig.config.axis(node)
+            amplitude = 0.2 + 0.1 * node
+            there, back = planned(axis, 0.0, amplitude), planned(axis, amplitude, 0.0)
+            repeats = int(np.ceil(60.0 / (there.duration_s + back.duration_s)))
+            trajectories[node] = join([there, back] * repeats)
+        # the full-rate trace of 4 x 60 s would take longer to upload than to stream; the reports monitor it
+        result = rig.stream(trajectories, StreamOptions(trace_signals=None, **QUIET))
+    longest = max(len(t.theta) - 1 for t in trajectories.values())
+    assert min(t.duration_s for t in trajectories.values()) >= 60.0
+    assert result.stopped_by is None
+    assert result.cycles == longest + longest % 2
+    assert (result.missed_cycles, result.late_cycles, result.underruns, result.lost_setpoints) == (0, 0, 0, 0)
+    assert result.bus_load <= 80.0
+    # a report set every 50 SYNCs (40 ms) from every axis, the drives' buffers as the host counted them
+    assert len(result.reports) >= 4 * int(60.0 / 0.04)
+    assert {r.buffer_level for r in result.reports if r.time_s < 59.0} <= set(range(120, 131))
+    assert result.max_following_error_rad < 2e-3
