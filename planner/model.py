@@ -62,7 +62,7 @@ class Limits:
 
     def as_array(self) -> np.ndarray:
         """[u_min, u_max, tau_min, tau_max, w_min, w_max], the order the numeric core uses."""
-        return np.array([self.u_min, self.u_max, self.tau_min, self.tau_max, self.w_min, self.w_max])
+        return np.array([self.u_min, self.u_max, self.tau_min, self.tau_max, self.w_min, self.w_max], dtype=float)
 
 
 @dataclass(frozen=True)

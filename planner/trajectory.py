@@ -27,7 +27,7 @@ class LimitCheck:
         return max(self.u, self.tau, self.omega)
 
     def feasible(self, tolerance: float = 1e-9) -> bool:
-        return self.worst <= tolerance
+        return bool(self.worst <= tolerance)
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,7 @@ def check_limits(omega, tau, u, k, c, h, limits: Limits) -> LimitCheck:
     def over(values, low, high):
         above = np.max(values, initial=-np.inf) - high
         below = low - np.min(values, initial=np.inf)
-        return max(0.0, above / abs(high), below / abs(low))
+        return float(max(0.0, above / abs(high), below / abs(low)))
 
     # omega's vertex inside step i: acceleration torque s crosses zero at t* = -s / u
     s = tau[:-1] + c
@@ -93,13 +93,13 @@ def check_limits(omega, tau, u, k, c, h, limits: Limits) -> LimitCheck:
     )
 
 
-def write_whole(path: str, write) -> None:
-    """Write through a temporary file in the same folder and rename: whole or not at all."""
+def write_whole(path: str, write, binary: bool = False) -> None:
+    """Call write(file) on a temporary file in the same folder, then rename: whole or not at all."""
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     fd, temporary = tempfile.mkstemp(dir=folder, prefix=".", suffix=".part")
     try:
-        with os.fdopen(fd, "w") as f:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
             write(f)
         os.replace(temporary, path)
     except BaseException:

@@ -1,0 +1,192 @@
+"""`axisrig plan`: one time-optimal trajectory (or a batch of them) from the command line."""
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from axisrig.errors import UserError
+from planner import AxisModel, Limits, PlannerInputError, State, plan
+from planner.model_file import load_model
+
+APPROACHES = ["lock-to-first"]
+# The thesis' first cases (4.6): u 100 Nm/s, tau 0.5 Nm, omega 2 rad/s, I 0.1 kg m^2, G 33, h 0.4 ms.
+DEFAULT_LIMITS = {"u_max": 100.0, "tau_max": 0.5, "w_max": 2.0}
+DEFAULT_AXIS = {"inertia": 0.1, "gear": 33.0, "tau_ext": 0.0, "h": 4e-4}
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("plan", help="plan a time-optimal trajectory (lock to first)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--to", type=float, metavar="THETA", help="rest to rest from 0 to THETA (rad)")
+    where.add_argument("--batch", metavar="FILE", help="JSON Lines of cases; one JSON result per line")
+    parser.add_argument("--start", metavar="THETA,OMEGA,TAU", help="start state (rad, rad/s, Nm)")
+    parser.add_argument("--finish", metavar="THETA,OMEGA,TAU", help="finish state (rad, rad/s, Nm)")
+    for name, unit in (("u", "Nm/s"), ("tau", "Nm"), ("w", "rad/s")):
+        parser.add_argument(f"--{name}-max", type=float, help=f"upper limit ({unit}); default {DEFAULT_LIMITS[name + '_max']}")
+        parser.add_argument(f"--{name}-min", type=float, help=f"lower limit ({unit}); default -max")
+    parser.add_argument("--inertia", type=float, help="arm inertia (kg m^2); default 0.1")
+    parser.add_argument("--gear", type=float, help="gear ratio; default 33")
+    parser.add_argument("--tau-ext", type=float, help="external torque at the motor (Nm); default 0")
+    parser.add_argument("--h", type=float, help="sample time (s); default 0.0004")
+    parser.add_argument("--model", metavar="FILE", help="axis-model YAML (inertia, gear, tau_ext, h, limits)")
+    parser.add_argument("--approach", choices=APPROACHES, default="lock-to-first")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--csv", metavar="FILE", help="write the samples (t, theta, omega, tau, u)")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw u, tau, omega, theta with ruckig overlaid")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    model, limits = _model_and_limits(args)
+    if args.batch:
+        return _run_batch(args, model, limits)
+    start, finish = _states(args, model)
+    _warm_up()
+    began = time.perf_counter()
+    trajectory = plan(start, finish, limits, model)
+    plan_time = time.perf_counter() - began
+    result = summary(args.approach, trajectory, finish, limits, plan_time)
+    if args.csv:
+        trajectory.write_csv(args.csv)
+    if args.plot:
+        _plot(args.plot, trajectory, start, finish, limits, model)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['samples']} samples, {result['duration_s'] * 1e3:.1f} ms, "
+              f"feasible: {result['feasible']}, patch at sample {trajectory.patch_index}, "
+              f"planned in {plan_time * 1e3:.3f} ms")
+    return 0
+
+
+def summary(approach: str, trajectory, finish: State, limits: Limits, plan_time_s: float) -> dict:
+    """The JSON fields of `axisrig plan --json`."""
+    final = trajectory.final_state
+    return {
+        "approach": approach,
+        "samples": trajectory.samples,
+        "duration_s": trajectory.duration_s,
+        "feasible": trajectory.check(limits).feasible(),
+        "max_abs": {"u": float(np.max(np.abs(trajectory.u))), "tau": float(np.max(np.abs(trajectory.tau))),
+                    "omega": float(np.max(np.abs(trajectory.omega)))},
+        "final_state": final.tolist(),
+        "finish_error": (final - finish.as_array()).tolist(),
+        "patch_index": trajectory.patch_index,
+        "plan_time_s": plan_time_s,
+    }
+
+
+def _model_and_limits(args) -> tuple[AxisModel, Limits]:
+    values = dict(DEFAULT_AXIS)
+    file_limits = {}
+    if args.model:
+        model, file_limits = load_model(args.model)
+        values.update(inertia=model.inertia, gear=model.gear, tau_ext=model.tau_ext, h=model.h)
+    for name in DEFAULT_AXIS:
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    given = dict(file_limits)
+    for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"):
+        if getattr(args, name) is not None:
+            given[name] = getattr(args, name)
+    return AxisModel(**values), limits_from(given)
+
+
+def limits_from(given: dict) -> Limits:
+    """Limits from the given fields; a missing max takes the default, a missing min is -max."""
+    values = {}
+    for name in ("u", "tau", "w"):
+        high = given.get(f"{name}_max", DEFAULT_LIMITS[f"{name}_max"])
+        values[f"{name}_max"] = high
+        values[f"{name}_min"] = given.get(f"{name}_min", -high)
+    return Limits(**values)
+
+
+def _states(args, model: AxisModel) -> tuple[State, State]:
+    if args.to is not None:
+        if args.start or args.finish:
+            raise UserError("--to plans rest to rest from 0; give either --to or --start and --finish")
+        return rest_state(0.0, model), rest_state(args.to, model)
+    if not (args.start and args.finish):
+        raise UserError("give --to THETA, or --start THETA,OMEGA,TAU and --finish THETA,OMEGA,TAU, or --batch FILE")
+    return parse_state("--start", args.start), parse_state("--finish", args.finish)
+
+
+def rest_state(theta: float, model: AxisModel) -> State:
+    """At rest at theta: no velocity, the torque that holds tau_ext."""
+    _, tau_ext = model.k_and_c(theta)
+    return State(theta, 0.0, -tau_ext)
+
+
+def parse_state(field: str, text) -> State:
+    """THETA,OMEGA,TAU as text or a list of three numbers."""
+    parts = text.split(",") if isinstance(text, str) else text
+    try:
+        numbers = [float(part) for part in parts]
+    except (TypeError, ValueError):
+        numbers = []
+    if len(numbers) != 3:
+        raise PlannerInputError(field, text, "must be three numbers THETA,OMEGA,TAU (rad, rad/s, Nm)")
+    return State(*numbers)
+
+
+def _run_batch(args, model: AxisModel, limits: Limits) -> int:
+    try:
+        lines = open(args.batch).read().splitlines()
+    except OSError as error:
+        raise UserError(f"--batch {args.batch}: cannot be read ({error.strerror})") from None
+    _warm_up()
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        print(json.dumps(batch_case(line, number, args.approach, model, limits)), flush=True)
+    return 0
+
+
+def batch_case(line: str, number: int, approach: str, model: AxisModel, limits: Limits) -> dict:
+    """One line of --batch planned; bad input gives an error field on the line instead."""
+    case_id = number
+    try:
+        case = json.loads(line)
+        if not isinstance(case, dict):
+            raise PlannerInputError(f"line {number}", line[:40], "must be a JSON object")
+        case_id = case.get("id", number)
+        given_limits = {**{name: getattr(limits, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
+                        **(case.get("limits") or {})}
+        case_model = AxisModel(
+            inertia=case.get("inertia", model.inertia), gear=case.get("gear", model.gear),
+            tau_ext=case.get("tau_ext", model.tau_ext), h=case.get("h", model.h))
+        case_limits = Limits(**{name: given_limits[name] for name in given_limits})
+        start = parse_state("start", case["start"]) if "start" in case else rest_state(0.0, case_model)
+        if "finish" not in case:
+            raise PlannerInputError("finish", None, "is required")
+        finish = parse_state("finish", case["finish"])
+        began = time.perf_counter()
+        trajectory = plan(start, finish, case_limits, case_model)
+        result = summary(approach, trajectory, finish, case_limits, time.perf_counter() - began)
+    except (ValueError, TypeError, KeyError, ArithmeticError) as error:
+        return {"id": case_id, "error": str(error)}
+    except Exception as error:  # a case that breaks the planner must not stop the batch
+        return {"id": case_id, "error": f"{type(error).__name__}: {error}"}
+    return {"id": case_id, **result}
+
+
+def _warm_up() -> None:
+    """Load the compiled planner before timing it (plan_time_s excludes start-up)."""
+    plan(State(0.0), State(1e-4), Limits.symmetric(100.0, 0.5, 2.0), AxisModel())
+
+
+def _plot(path: str, trajectory, start: State, finish: State, limits: Limits, model: AxisModel) -> None:
+    from planner.plots import four_panels
+    from planner.ruckig_reference import ruckig_profile
+
+    reference = None
+    if not model.varying:
+        k, c = model.k_and_c(start.theta)
+        reference = ruckig_profile((start.theta, start.omega, start.tau), (finish.theta, finish.omega, finish.tau),
+                                   {name: getattr(limits, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
+                                   k, c, model.h)
+    title = f"lock to first: {start.theta:g} -> {finish.theta:g} rad, {trajectory.samples} samples"
+    four_panels(path, trajectory, title, reference)
