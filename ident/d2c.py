@@ -9,6 +9,7 @@ coefficients, as in the thesis' printed Eq. 4.10).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +19,8 @@ from ident.errors import NoContinuousModelError
 
 # Poles within this distance of the unit circle count as on it (an integrator is fine).
 UNIT_CIRCLE_TOLERANCE = 1e-9
+# Largest accepted relative error of expm(logm(M)) against M.
+LOGM_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,14 @@ def d2c_zoh(num_z, den_z, h: float, scale: float = 1.0) -> ContinuousModel:
     a_d, b_d, c_d, d_d = signal.tf2ss(num_z, den_z)
     n, m = a_d.shape[0], b_d.shape[1]
     augmented = np.block([[a_d, b_d], [np.zeros((m, n)), np.eye(m)]])
-    logarithm = linalg.logm(augmented) / h
+    with warnings.catch_warnings():
+        # scipy warns about tiny error estimates too; the check below decides.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        logarithm = linalg.logm(augmented)
+    error = np.linalg.norm(linalg.expm(logarithm) - augmented, 1) / np.linalg.norm(augmented, 1)
+    if not error < LOGM_TOLERANCE:
+        raise NoContinuousModelError(f"the matrix logarithm of the model is inaccurate (relative error {error:.1e})")
+    logarithm = logarithm / h
     if np.max(np.abs(np.imag(logarithm))) > 1e-8 * max(1.0, np.max(np.abs(logarithm))):
         raise NoContinuousModelError("the matrix logarithm of the model is not real; no continuous ZOH equivalent")
     logarithm = np.real(logarithm)
