@@ -15,10 +15,11 @@ A finish must be reachable from inside the limits: the same check in backward
 time, where the torque ramps away from -c with the opposite sign (u_max when
 a > 0, u_min when a < 0): w_min <= omega - k (tau + c) |tau + c| / (2 |u|) <= w_max.
 `braking_velocity` (planner.reference_inputs) gives that velocity; the
-planner and the LP reference refuse states that break the rule. On the grid, ZOH braking can overshoot the continuous value by up
-to k |tau + c| h / 2 (the last, partial ramp is spread over a whole step);
-`braking_velocity(..., h=h)` includes that margin and the generator uses it,
-with the limits shrunk to 90 %, so every random case is feasible on the grid.
+planner and the LP reference refuse states that break the rule. On the grid,
+ZOH braking can overshoot the continuous value by up to k |tau + c| h / 2
+(the last, partial ramp is spread over a whole step); `braking_velocity(...,
+h=h)` includes that margin and the generator uses it, with the limits shrunk
+to 90 %, so every random case is feasible on the grid.
 """
 from __future__ import annotations
 
@@ -105,10 +106,10 @@ def _random_state(rng, lim: LimitValues, k: float, c: float, backward: bool) -> 
         state = AxisState(0.0, float(rng.uniform(inside.w_min, inside.w_max)),
                           float(rng.uniform(INSIDE * lim.tau_min, INSIDE * lim.tau_max)))
         if rng.random() < 0.5:
-            state = state._replace(tau=-c)  # cruising: no acceleration
+            state = state._replace(tau=0.0 - c)  # cruising: no acceleration
         if is_recoverable(state, inside, k, c, THESIS_H, backward):
             return state
-    return AxisState(0.0, float(rng.uniform(inside.w_min, inside.w_max)), -c)
+    return AxisState(0.0, float(rng.uniform(inside.w_min, inside.w_max)), 0.0 - c)
 
 
 def _estimated_samples(start: AxisState, finish: AxisState, lim: LimitValues, k: float, c: float) -> float:
@@ -125,21 +126,22 @@ def random_cases(n: int, seed: int = DEFAULT_SEED, max_samples: float = 400.0) -
 
     Limits log-uniform around the thesis' values (U_RANGE, TAU_RANGE,
     W_RANGE; min = -max in half the cases, else -max times a factor in
-    ASYMMETRY_RANGE for each of u, tau, w), inertia in
-    INERTIA_RANGE, gear 33, h = 0.4 ms, tau_ext 0 in half the cases, else
-    within 30 % of the smaller torque limit (Eq. 2.34 holds). Start: at rest
+    ASYMMETRY_RANGE for each of u, tau, w), inertia in INERTIA_RANGE, gear
+    33, h = 0.4 ms, tau_ext 0 in half the cases, else within 30 % of the
+    smaller torque limit (Eq. 2.34 holds); axes that reach full speed in fewer
+    than MIN_SAMPLES_TO_FULL_SPEED samples are drawn again. Start: at rest
     (omega = 0, tau = -tau_ext) in a third, else moving; finish: at rest in
-    two thirds, else with non-zero velocity (and in half of those a torque
-    other than -tau_ext). Moves of either sign, |move| log-uniform in
-    MOVE_RANGE; a case whose rough duration exceeds max_samples is drawn again. Moving
-    states are recoverable (module docstring).
+    two thirds, else with non-zero velocity (about half of those with a
+    torque other than -tau_ext). Moves of either sign, |move| log-uniform in
+    MOVE_RANGE; a case whose rough duration exceeds max_samples is drawn
+    again. Moving states are recoverable (module docstring).
     """
     rng = np.random.default_rng(seed)
     cases = []
     while len(cases) < n:
         lim, inertia, c = _random_axis(rng)
         k = THESIS_GEAR / inertia
-        rest = AxisState(0.0, 0.0, -c)
+        rest = AxisState(0.0, 0.0, 0.0 - c)  # 0.0 - c: no -0.0 in the JSON
         start = rest if rng.random() < 1 / 3 else _random_state(rng, lim, k, c, backward=False)
         finish = _random_state(rng, lim, k, c, backward=True) if rng.random() < 1 / 3 else rest
         theta = float(rng.uniform(-1.0, 1.0))
