@@ -41,7 +41,7 @@ TRACE_MAX_SAMPLES = 100_000
 # Trace signal codes of PROTOCOL.md, SI units.
 TRACE_SIGNALS = {1: "position_rad", 2: "velocity_rad_s", 3: "torque_reference_nm", 4: "torque_actual_nm",
                  5: "current_a", 6: "position_demand_rad", 7: "following_error_rad", 8: "torque_offset_nm"}
-FULL_TRACE = (1, 6, 7, 3, 4, 8)
+FULL_TRACE = (1, 2, 6, 7, 3, 4, 8)
 STOP_SETTLE_S = 0.2
 
 

@@ -1,0 +1,99 @@
+"""Safe stops (issue 4, Must show 4): the host stops sending, a drive faults, SIGINT, a silent node."""
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from drives.config import default_config
+from drives.errors import NodeNotResponding
+from drives.rig import Rig
+from drives.stream import StreamOptions
+from planner import State, plan
+from tests.drives_sim import sim_and_rig, unique_channel
+from sim_bus import SimRig
+
+QUIET = dict(log=lambda line: None)
+STOPPED = {"SWITCH ON DISABLED", "FAULT"}
+
+
+def moves(rig, amplitude=0.5):
+    return {n: plan(State(0.0), State(amplitude), rig.config.axis(n).planner_limits, rig.config.axis(n).model)
+            for n in rig.config.node_ids}
+
+
+def at_progress(count, action):
+    """An on_progress callback that runs `action` once, at the `count`-th report set."""
+    calls = []
+
+    def on_progress(fraction):
+        calls.append(fraction)
+        if len(calls) == count:
+            action()
+    return on_progress
+
+
+def test_host_stops_sending_mid_move_and_the_drive_quick_stops_within_its_cycles():
+    with sim_and_rig("drill", node_ids=(1,)) as (sim, rig):
+        allowed = rig.drive(1).get("missed_cycles_allowed")
+        trajectory = moves(rig)[1]                                  # 0.5 rad, 0.36 s
+        result = rig.stream({1: trajectory}, StreamOptions(stop_sending_after_s=0.1, **QUIET))
+        truth = sim.truth(1)
+    assert "EMCY 0x8700" in result.stopped_by and "node 1" in result.stopped_by
+    axis = result.axes[1]
+    sent = axis.setpoints_sent                                        # all of them consumed, then empty cycles
+    assert 0.1 / 4e-4 <= sent < trajectory.samples
+    demand = axis.trace["position_demand_rad"]
+    # the target holds while the buffer is empty, and moves again (the fault ramp) at the allowed-th empty cycle
+    first_change = sent + np.flatnonzero(demand[sent:] != demand[sent - 1])[0]
+    assert sent + allowed - 1 <= first_change <= sent + allowed
+    assert truth.omega_rad_s == 0.0 and truth.state == "FAULT"
+
+
+def test_a_fault_on_one_drive_stops_every_axis():
+    with sim_and_rig("fault") as (sim, rig):
+        result = rig.stream(moves(rig), StreamOptions(
+            on_progress=at_progress(2, lambda: sim.inject(2, "following_error")), **QUIET))
+        truths = {n: sim.truth(n) for n in rig.config.node_ids}
+    assert result.stopped_by == "node 2: following error (EMCY 0x8611)"
+    assert result.cycles < max(t.samples for t in moves(rig).values())     # stopped mid-move
+    for node, truth in truths.items():
+        assert truth.state in STOPPED, node
+        assert truth.omega_rad_s == 0.0, node
+
+
+def test_sigint_quick_stops_and_disables_every_axis_and_keeps_the_recording(tmp_path):
+    with sim_and_rig("sigint") as (sim, rig):
+        result = rig.stream(moves(rig), StreamOptions(
+            record_dir=tmp_path, on_progress=at_progress(3, lambda: os.kill(os.getpid(), signal.SIGINT)), **QUIET))
+        truths = {n: sim.truth(n) for n in rig.config.node_ids}
+        # the drives ramped down (quick stop) before they were disabled: the trace shows the decay
+        velocity = result.axes[1].trace["velocity_rad_s"]
+    assert result.stopped_by == "SIGINT"
+    assert all(t.state == "SWITCH ON DISABLED" and t.omega_rad_s == 0.0 for t in truths.values())
+    monitor = (tmp_path / "monitor.csv").read_text().splitlines()
+    assert len(monitor) - 1 >= 3 * 4                                  # three report sets of four axes, as they came
+    assert all((tmp_path / f"trace-node{n}.csv").exists() for n in truths)
+    assert np.max(np.abs(velocity)) > 0.5 and np.mean(np.abs(velocity[-50:])) < 0.01   # rad/s, at rest
+
+
+def test_a_node_that_does_not_answer_is_named_at_start_up():
+    channel = unique_channel("absent")
+    with SimRig(channel=channel, node_ids=[1], lockstep=True):
+        started = time.monotonic()
+        with pytest.raises(NodeNotResponding, match="node 2 did not answer") as error:
+            Rig.open(default_config(node_ids=(1, 2), channel=channel))
+    assert error.value.node_id == 2
+    assert time.monotonic() - started < 5.0
+
+
+def test_a_node_that_goes_silent_mid_stream_is_named_without_a_hang():
+    with sim_and_rig("silent", node_ids=(1, 2)) as (sim, rig):
+        started = time.monotonic()
+        with pytest.raises(NodeNotResponding, match="node 2") as error:
+            rig.stream(moves(rig), StreamOptions(trace_signals=None,
+                                                 on_progress=at_progress(2, lambda: sim.inject_bus_off(2, 5.0)), **QUIET))
+        assert time.monotonic() - started < 15.0
+        assert sim.truth(1).state in STOPPED
+    assert error.value.node_id == 2
