@@ -15,9 +15,11 @@ from axisrig.errors import UserError, user_error_types
 # One module per subcommand; each adds itself with register(subparsers).
 SUBCOMMAND_MODULES = [
     "axisrig.plan_cmd",
+    "axisrig.demo_cmd",
     "axisrig.ident_cmd",
     "axisrig.drives_cmd",
     "axisrig.stream_cmd",
+    "axisrig.sim_cmd",
 ]
 
 

@@ -15,5 +15,6 @@ def user_error_types() -> tuple[type[BaseException], ...]:
     from drives.errors import DrivesInputError
     from ident.errors import IdentError
     from planner.errors import PlannerInputError
+    from sim_bus.errors import SimConfigError
 
-    return (UserError, PlannerInputError, IdentError, DrivesInputError)
+    return (UserError, PlannerInputError, IdentError, DrivesInputError, SimConfigError)

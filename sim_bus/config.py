@@ -1,7 +1,9 @@
 """The true parameters of the simulated axes, from a YAML rig file or the IRB 340 defaults.
 
-A rig file holds the simulation under a top-level ``sim:`` key (the rest of the
-file belongs to the host side and is not read here), or is that section alone::
+A rig file holds the simulation under a top-level ``sim:`` key; the rest of the
+file belongs to the host side (drives/rig.example.yaml) and is not read here, and
+a file without ``sim:`` gives the IRB 340 defaults. A mapping passed directly may
+be the section itself::
 
     sim:
       node_ids: [1, 2, 3, 4]
@@ -74,7 +76,7 @@ class AxisPlant:
 # field -> (rule text, check)
 _RULES = {
     "inertia_kg_m2": ("must be > 0", lambda v: v > 0),
-    "gear": ("must be > 0", lambda v: v > 0),
+    "gear": ("must be a whole number > 0 (0x6091 holds integers)", lambda v: v > 0 and v == int(v)),
     "coulomb_nm": ("must be >= 0", lambda v: v >= 0),
     "coulomb_ripple_nm": ("must be >= 0", lambda v: v >= 0),
     "coulomb_ripple_period_rad": ("must be > 0", lambda v: v > 0),
@@ -131,7 +133,7 @@ def _axis(entries: dict, where: str) -> dict:
 
 
 def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigConfig:
-    """Read a rig file (path), a parsed mapping, or None for the IRB 340 defaults.
+    """Read a rig file's ``sim:`` section (path), a parsed mapping, or None for the IRB 340 defaults.
 
     `node_ids`, when given, overrides the file's; nodes the file does not name get
     the defaults (axes 1-4 of the IRB 340, others like an upper arm).
@@ -139,7 +141,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     if source is None:
         data = {}
     elif isinstance(source, dict):
-        data = source
+        data = source if "sim" in source else {"sim": source}
     else:
         path = Path(source)
         try:
@@ -151,8 +153,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     if not isinstance(data, dict):
         raise SimConfigError("config", data, "must be a mapping")
     prefix = "sim"
-    if "sim" in data:
-        data = data["sim"] or {}
+    data = data.get("sim") or {}
     if not isinstance(data, dict):
         raise SimConfigError(prefix, data, "must be a mapping")
     known = {"node_ids", "defaults", "axes", "seed"}

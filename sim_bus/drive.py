@@ -42,6 +42,7 @@ FAULT = "FAULT"
 _STATUS_BITS = {SWITCH_ON_DISABLED: 0x0040, READY_TO_SWITCH_ON: 0x0031, SWITCHED_ON: 0x0033,
                 OPERATION_ENABLED: 0x0037, QUICK_STOP_ACTIVE: 0x0017, FAULT_REACTION_ACTIVE: 0x001F, FAULT: 0x0008}
 _POWERED = (OPERATION_ENABLED, QUICK_STOP_ACTIVE, FAULT_REACTION_ACTIVE)
+_SUPERVISED = (OPERATION_ENABLED, QUICK_STOP_ACTIVE)      # following error and torque limit watched
 
 CSP, CST = 8, 10
 SUPPORTED_MODES = (CSP, CST)
@@ -148,6 +149,9 @@ class SimDrive:
         self.injected = set()
         self.trace = TraceRecorder()
         self.mode = CSP
+        self._tmax = 0.0
+        self._last = self.bank.out[self.axis, -1].tolist()
+        self._fresh = False
         self._update_statusword()
 
     def _reset_communication(self) -> None:
@@ -156,7 +160,7 @@ class SimDrive:
         self.cycles_per_sync = self.v[(0x1006, 0)] // CYCLE_US
         self.sync_armed = False          # SYNC-loss supervision: armed by a SYNC with stream_control 1
         self.cycles_since_sync = 0
-        self.hb_next_us = self.time_us
+        self.hb_next_us = math.inf        # set by boot()
         self.hb_consumer = None          # (node id, timeout us)
         self.hb_last_us = None
         self._build_pdos()
@@ -165,7 +169,8 @@ class SimDrive:
         """Power-on or reset: boot-up message, then pre-operational."""
         self.nmt = PRE_OPERATIONAL
         self.send(0x700 + self.node_id, b"\x00")
-        self.hb_next_us = self.time_us + self.v[(0x1017, 0)] * 1000
+        period_ms = self.v[(0x1017, 0)]
+        self.hb_next_us = self.time_us + period_ms * 1000 if period_ms else math.inf
 
     def on_nmt(self, command: int) -> None:
         if command == 0x01:
@@ -213,6 +218,7 @@ class SimDrive:
 
     def _sdo_read(self, index: int, subindex: int) -> bytes:
         var = self.objects.check_upload(index, subindex)
+        self.actuals()
         if index == 0x2302:
             if self.trace.active:
                 raise SdoAbort(ABORT_DEVICE_STATE, "trace still recording")
@@ -257,7 +263,7 @@ class SimDrive:
 
     def _w_heartbeat_producer(self, index, subindex, value):
         self.v[(index, subindex)] = value
-        self.hb_next_us = self.time_us + value * 1000
+        self.hb_next_us = self.time_us + value * 1000 if value else math.inf
 
     def _w_gains(self, index, subindex, value):
         self.v[(index, subindex)] = value
@@ -370,6 +376,7 @@ class SimDrive:
     def _build_pdos(self) -> None:
         self.rpdos = [self._pdo(0x1400 + n, n + 1) for n in range(4)]
         self.tpdos = [self._pdo(0x1800 + n, n + 1) for n in range(4)]
+        self.timed_tpdos = [p for p in self.tpdos if p.valid and p.trans_type >= 254 and p.event_timer_us]
 
     def _pdo(self, comm: int, number: int) -> _Pdo:
         cob = self.v[(comm, 1)]
@@ -431,6 +438,7 @@ class SimDrive:
                 self._send_pdo(pdo, self._pack(pdo))
 
     def _pack(self, pdo: _Pdo) -> bytes:
+        self.actuals()
         return pdo.layout.pack(*[self.v[key] for key in pdo.keys])
 
     def _send_pdo(self, pdo: _Pdo, data: bytes) -> None:
@@ -537,6 +545,7 @@ class SimDrive:
 
     def _hold_here(self) -> None:
         """Target = position actual, no feedforward: a bumpless start of position control."""
+        self.actuals()
         self.target_inc = float(self.v[(0x6064, 0)])
         self.v[(0x607A, 0)] = int(self.target_inc)
         self.vel_ff_inc = 0.0
@@ -544,6 +553,7 @@ class SimDrive:
         self.fe_cycles = 0
 
     def _start_ramp(self, deceleration_index: int, after: str) -> None:
+        self.actuals()
         self.target_inc = float(self.v[(0x6064, 0)])
         self.ramp_v = float(self.v[(0x606C, 0)])
         self.ramp = (float(self.v[(deceleration_index, 0)]), after)
@@ -561,27 +571,23 @@ class SimDrive:
         self.v[(0x6041, 0)] = word
 
     # ------------------------------------------------------------------ the drive cycle
-    def begin_cycle(self) -> None:
-        """Decide this cycle's demand and write it into the bank's command row."""
-        cmd = self.bank.cmd[self.axis]
-        cmd[pl.C_FROZEN] = 1.0 if "encoder" in self.injected else 0.0
-        cmd[pl.C_TMAX] = self.v[(0x6072, 0)] * self.rated_torque_nm / 1000.0
+    def begin_cycle(self) -> list[float]:
+        """Decide this cycle's demand: the bank's command row (C_ACTIVE .. C_FROZEN)."""
+        frozen = 1.0 if "encoder" in self.injected else 0.0
+        tmax = self._tmax = self.v[(0x6072, 0)] * self.rated_torque_nm / 1000.0
         state = self.state
-        if state not in _POWERED:
-            cmd[pl.C_MODE] = pl.OFF
-            return
-        if self.ramp is not None:
-            self._ramp_step()
-        elif state == OPERATION_ENABLED and self.mode == CST:
-            cmd[pl.C_MODE] = pl.TORQUE
-            cmd[pl.C_TCMD] = (self.v[(0x6071, 0)] + self.v[(0x60B2, 0)]) * self.rated_torque_nm / 1000.0
-            return
-        elif state == OPERATION_ENABLED:
-            self._csp_step()
-        cmd[pl.C_MODE] = pl.POSITION
-        cmd[pl.C_TARGET] = self.target_inc / self.inc_per_rad
-        cmd[pl.C_VFF] = self.vel_ff_inc / self.inc_per_rad
-        cmd[pl.C_TFF] = self.tau_ff_nm
+        if state in _POWERED:
+            if self.ramp is not None:
+                self._ramp_step()
+            elif self.mode == CST and state == OPERATION_ENABLED:
+                torque = (self.v[(0x6071, 0)] + self.v[(0x60B2, 0)]) * self.rated_torque_nm / 1000.0
+                return [1.0, pl.TORQUE, 0.0, 0.0, 0.0, torque, tmax, frozen]
+            elif state == OPERATION_ENABLED:
+                self._csp_step()
+        if self.state not in _POWERED:                 # (a ramp may just have ended in power off)
+            return [1.0, pl.OFF, 0.0, 0.0, 0.0, 0.0, tmax, frozen]
+        inc = self.inc_per_rad
+        return [1.0, pl.POSITION, self.target_inc / inc, self.vel_ff_inc / inc, self.tau_ff_nm, 0.0, tmax, frozen]
 
     def _csp_step(self) -> None:
         stream = self.v[(0x2200, 3)]
@@ -622,15 +628,25 @@ class SimDrive:
             self.ramp = None
             if after != self.state:
                 self._enter(after)
-            if after not in _POWERED:
-                self.bank.cmd[self.axis, pl.C_MODE] = pl.OFF
 
-    def end_cycle(self) -> None:
-        """Read the cycle's results into the dictionary, feed the trace, supervise."""
-        out = self.bank.out[self.axis]
-        last = out[pl.STEPS_PER_CYCLE - 1]
-        v = self.v
-        rated = self.rated_torque_nm
+    def end_cycle(self, last: list[float]) -> None:
+        """Take the cycle's result (the bank's out row of its last plant step), feed the trace, supervise."""
+        self._last = last
+        self._fresh = False
+        powered = self.state in _POWERED
+        following = self.target_inc - last[pl.O_POS] if powered else 0.0
+        if self.trace.active:
+            self._feed_trace(self.bank.out[self.axis])
+        self.time_us += CYCLE_US
+        self._supervise(following, abs(last[pl.O_TREF]) >= self._tmax > 0)
+
+    def actuals(self) -> None:
+        """Bring the measured values (0x6064, 0x606C, 0x6074, 0x6077, 0x6078, 0x6062, 0x60F4,
+        0x2201) and the statusword up to date; done when something reads them, not every cycle."""
+        if self._fresh:
+            return
+        self._fresh = True
+        last, v, rated = self._last, self.v, self.rated_torque_nm
         position = int(last[pl.O_POS])
         v[(0x6064, 0)] = position
         v[(0x606C, 0)] = int(round(last[pl.O_VEL]))
@@ -643,10 +659,6 @@ class SimDrive:
         v[(0x6062, 0)] = int(round(self.target_inc)) if powered else position
         v[(0x60F4, 0)] = int(round(following))
         v[(0x2201, 0)] = _i16(following)
-        if self.trace.active:
-            self._feed_trace(out)
-        self.time_us += CYCLE_US
-        self._supervise(following, abs(last[pl.O_TREF]) >= self.bank.cmd[self.axis, pl.C_TMAX] > 0)
         self._update_statusword()
 
     def _feed_trace(self, out: np.ndarray) -> None:
@@ -667,16 +679,20 @@ class SimDrive:
     def _supervise(self, following_inc: float, saturated: bool) -> None:
         for name in self.injected:
             self.fault(_INJECTED[name])
-        if self.state in _POWERED and self.state != FAULT_REACTION_ACTIVE:
-            window = self.v[(0x6065, 0)]
-            position_control = not (self.mode == CST and self.state == OPERATION_ENABLED)
-            beyond = position_control and abs(following_inc) > window
-            self.fe_cycles = self.fe_cycles + 1 if beyond else 0
-            if self.fe_cycles * CYCLE_US > self.v[(0x6066, 0)] * 1000:
-                self.fault(EMCY_FOLLOWING_ERROR)
-            self.sat_cycles = self.sat_cycles + 1 if saturated else 0
-            if self.sat_cycles * CYCLE_US > self.v[(0x2007, 0)] * 1000:
-                self.fault(EMCY_OVER_TORQUE)
+        if self.state in _SUPERVISED:
+            v = self.v
+            if abs(following_inc) > v[(0x6065, 0)] and not (self.mode == CST and self.state == OPERATION_ENABLED):
+                self.fe_cycles += 1
+                if self.fe_cycles * CYCLE_US > v[(0x6066, 0)] * 1000:
+                    self.fault(EMCY_FOLLOWING_ERROR)
+            else:
+                self.fe_cycles = 0
+            if saturated:
+                self.sat_cycles += 1
+                if self.sat_cycles * CYCLE_US > v[(0x2007, 0)] * 1000:
+                    self.fault(EMCY_OVER_TORQUE)
+            else:
+                self.sat_cycles = 0
         else:
             self.fe_cycles = self.sat_cycles = 0
         if self.sync_armed:
@@ -684,20 +700,20 @@ class SimDrive:
             if self.cycles_since_sync > self.v[(0x2200, 6)] * self.cycles_per_sync:
                 self.sync_armed = False
                 self.fault(EMCY_SETPOINT_LOSS)
-        if self.hb_consumer and self.hb_last_us is not None:
-            if self.time_us - self.hb_last_us > self.hb_consumer[1]:
-                self.hb_last_us = None                      # once per loss; the next heartbeat re-arms
-                self._communication_lost(EMCY_HEARTBEAT)
+        if self.hb_last_us is not None and self.time_us - self.hb_last_us > self.hb_consumer[1]:
+            self.hb_last_us = None                          # once per loss; the next heartbeat re-arms
+            self._communication_lost(EMCY_HEARTBEAT)
         if self.bus_off_until_us is not None and self.time_us >= self.bus_off_until_us:
             self.bus_off_until_us = None
             self._emcy(EMCY_BUS_OFF)
-        period_ms = self.v[(0x1017, 0)]
-        if period_ms and self.nmt != BOOTUP and self.time_us >= self.hb_next_us:
-            self.hb_next_us += period_ms * 1000
-            self.send(0x700 + self.node_id, bytes([self.nmt]))
+        if self.time_us >= self.hb_next_us:
+            period_ms = self.v[(0x1017, 0)]
+            self.hb_next_us = self.hb_next_us + period_ms * 1000 if period_ms else math.inf
+            if period_ms:
+                self.send(0x700 + self.node_id, bytes([self.nmt]))
         if self.nmt == OPERATIONAL:
-            for pdo in self.tpdos:
-                if pdo.valid and pdo.trans_type >= 254 and pdo.event_timer_us and self.time_us >= pdo.next_event_us:
+            for pdo in self.timed_tpdos:
+                if self.time_us >= pdo.next_event_us:
                     pdo.next_event_us += pdo.event_timer_us
                     self._send_pdo(pdo, self._pack(pdo))
 

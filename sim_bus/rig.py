@@ -54,7 +54,9 @@ class SimRig:
             raise SimConfigError("node_ids", list(node_ids), f"must match the configuration's {list(self.config.node_ids)}")
         self.channel = channel
         self.lockstep = lockstep
-        self.overruns = 0            # real time: drive cycles run late by more than 10 ms, then skipped
+        self.overruns = 0            # real time: times the cycles fell 10 ms behind the clock and were skipped
+        self.cycles_run = 0          # drive cycles of the whole rig so far
+        self.max_late_s = 0.0        # real time: the most a cycle started after its due time
         self._bus: can.BusABC | None = None
         self._thread: threading.Thread | None = None
         self._running = False
@@ -81,6 +83,7 @@ class SimRig:
         for axis, node in enumerate(self.config.node_ids):
             self.drives[node] = SimDrive(node, axis, self.config.axes[node], self.bank, self._send, self._rebuild_routes)
         self._rebuild_routes()
+        self.bank.run_cycle(None)        # no axis active: loads (or compiles) the kernel before the clock starts
         for drive in self.drives.values():
             drive.boot()
         self._running = True
@@ -105,9 +108,10 @@ class SimRig:
                 continue
             now = time.perf_counter()
             if now >= next_cycle:
+                self.max_late_s = max(self.max_late_s, now - next_cycle)
                 self._run_cycles({node: 1 for node in self.drives})
                 next_cycle += pl.CYCLE_S
-                if now - next_cycle > 0.01:
+                if now - next_cycle > 0.01:          # too far behind to catch up: skip, and say so
                     self.overruns += 1
                     next_cycle = now
                 continue
@@ -186,16 +190,18 @@ class SimRig:
     def _run_cycles(self, cycles: dict[int, int]) -> None:
         """Run each node's given number of drive cycles, all axes together in the bank."""
         remaining = dict(cycles)
-        active = self.bank.cmd[:, pl.C_ACTIVE]
+        idle = [0.0] * pl.N_CMD
         while any(remaining.values()):
             running = [self.drives[node] for node, n in remaining.items() if n > 0]
-            active[:] = 0.0
+            rows = [idle] * len(self.drives)
             for drive in running:
-                drive.begin_cycle()
-                active[drive.axis] = 1.0
+                rows[drive.axis] = drive.begin_cycle()
+            self.bank.cmd[:] = rows
             self.bank.run_cycle(self._rng)
+            self.cycles_run += 1
+            last = self.bank.out[:, -1].tolist()
             for drive in running:
-                drive.end_cycle()
+                drive.end_cycle(last[drive.axis])
                 remaining[drive.node_id] -= 1
 
     # ------------------------------------------------------------------ what tests and tools use
