@@ -51,10 +51,15 @@ def run_d2c(args) -> int:
 
 def run_pendulum(args) -> int:
     from axisrig.errors import UserError
-    from ident.pendulum import StopwatchRun, inertia_from_omega, inertia_from_stopwatch
+    from ident.pendulum import StopwatchRun, inertia_from_omega, inertia_from_stopwatch, inertia_from_swing
+    from ident.signals import load_columns
 
     times, counts = args.time or [], args.oscillations or []
-    if args.omega is not None:
+    if args.sim or args.config:
+        return _run_free_swing(args)
+    if args.swing is not None:
+        result = inertia_from_swing(*load_columns(args.swing, ["t_s", "theta_rad"]), args.mass, args.l_mass)
+    elif args.omega is not None:
         if times or counts:
             raise UserError("ident pendulum: give either --omega or --time/--oscillations, not both")
         result = inertia_from_omega(args.omega, args.mass, args.l_mass, args.omega_std)
@@ -140,12 +145,36 @@ def run_friction(args) -> int:
     return _run_experiment(args, friction_experiment, settings)
 
 
-def _experiment_parser(commands, name: str, help_text: str, run):
-    parser = commands.add_parser(name, help=help_text)
+def _run_free_swing(args) -> int:
+    from pathlib import Path
+
+    from ident.model_file import update_axis_model
+    from ident.pendulum_session import SwingSettings, run_free_swing
+
+    settings = SwingSettings(mass_kg=args.mass, l_mass_m=args.l_mass, start_rad=args.start_angle,
+                             swing_s=args.swing_time)
+    with _experiment_axis(args) as axis:
+        result = run_free_swing(axis, settings, args.out)
+    report = result.as_dict()
+    if args.model_inertia:
+        model_path = Path(args.out) / f"axis{args.axis}.yaml"
+        update_axis_model(model_path, inertia=result.I_pivot,
+                          identified={"inertia": f"free swing, omega_e = {result.omega_e:.5g} rad/s"})
+        report["model_file"] = str(model_path)
+    _print(report, args.json)
+    return 0
+
+
+def _rig_arguments(parser) -> None:
     parser.add_argument("--config", help="rig configuration YAML (default: the IRB 340 defaults)")
     parser.add_argument("--sim", action="store_true", help="run on the simulated rig, in-process")
     parser.add_argument("--axis", type=int, default=1, help="node id of the axis")
     parser.add_argument("--out", default="ident-out", help="directory for recordings, report, figures, axis model")
+
+
+def _experiment_parser(commands, name: str, help_text: str, run):
+    parser = commands.add_parser(name, help=help_text)
+    _rig_arguments(parser)
     parser.add_argument("--json", action="store_true")
     parser.set_defaults(run=run)
     return parser
@@ -206,12 +235,19 @@ def register(subparsers) -> None:
     friction.add_argument("--low-speed", type=float, default=defaults.low_speed_rad_s, help="rad/s (arm)")
     friction.add_argument("--high-speed", type=float, default=defaults.high_speed_rad_s, help="rad/s (arm)")
 
-    pendulum = commands.add_parser("pendulum", help="inertia from pendulum timings (or an eigenfrequency)")
+    pendulum = commands.add_parser("pendulum", help="inertia from pendulum timings, an eigenfrequency, a recorded "
+                                                     "swing (--swing), or a free-swing experiment (--sim/--config)")
     pendulum.add_argument("--time", type=float, action="append", help="total time T of one run, s (repeat)")
     pendulum.add_argument("--oscillations", type=float, action="append", help="oscillations N of that run")
     pendulum.add_argument("--omega", type=float, help="eigenfrequency, rad/s, instead of timings")
     pendulum.add_argument("--omega-std", type=float, default=0.0, help="std of --omega, rad/s")
     pendulum.add_argument("--stopwatch-std", type=float, default=0.1, help="std of one hand timing, s")
+    pendulum.add_argument("--swing", help="CSV with columns t_s, theta_rad of a free swing (e.g. a recording)")
+    _rig_arguments(pendulum)
+    pendulum.add_argument("--start-angle", type=float, default=0.1, help="experiment: release angle, rad")
+    pendulum.add_argument("--swing-time", type=float, default=10.0, help="experiment: seconds traced")
+    pendulum.add_argument("--model-inertia", action="store_true",
+                          help="experiment: write I_pivot as the inertia of the axis-model file")
     pendulum.add_argument("--mass", type=float, required=True, help="mass of the arm, kg")
     pendulum.add_argument("--l-mass", type=float, required=True, help="pivot to centre of mass, m")
     pendulum.add_argument("--json", action="store_true")

@@ -19,6 +19,7 @@ from ident.errors import ExperimentConfigError
 CSP, CST = 8, 10
 TRACE_SIGNALS = (1, 2, 3, 4)
 TRACE_TICK_S = 1e-4
+PACE_S = 0.1  # longest run of drive time sent without waiting for the drive
 
 
 @dataclass(frozen=True)
@@ -89,3 +90,15 @@ class DriveAxis:
         data = np.column_stack([outcome.trace[name] for name in
                                 ("position_rad", "velocity_rad_s", "torque_reference_nm", "torque_actual_nm")])
         return _trace_dict(outcome.trace_time_s - TRACE_TICK_S, data)
+
+    def swing(self, duration_s: float, sample_time_s: float) -> dict[str, np.ndarray]:
+        samples = int(round(duration_s / sample_time_s))
+        self.drive.disable()
+        self.arm_trace(sample_time_s, samples)
+        # In pieces, each waited for by an SDO read: in lockstep a long run of SYNCs would
+        # otherwise queue up ahead of the simulation and the next SDO request would time out.
+        pieces = max(1, int(np.ceil(duration_s / PACE_S)))
+        for _ in range(pieces):
+            self.rig.settle(duration_s / pieces)
+            self.drive.read_at(0x2300, 1)
+        return self.upload_trace()

@@ -42,6 +42,9 @@ class ExperimentAxis(Protocol):
         """Position mode: one target angle and torque feedforward per drive cycle, starting where the
         axis stands; returns the trace of the whole motion (sample time chosen by the drive)."""
 
+    def swing(self, duration_s: float, sample_time_s: float) -> dict[str, np.ndarray]:
+        """Power stage off (no holding brake) for duration_s: the free swing, traced."""
+
 
 def window(trace: dict, start_s: float, stop_s: float) -> dict:
     """The samples of a trace with start_s <= t_s < stop_s."""

@@ -31,29 +31,36 @@ def checked_signals(u, y, name: str = "data") -> tuple[np.ndarray, np.ndarray]:
     return u, y
 
 
-def load_uy_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a CSV file with a header naming columns `u` and `y` (other columns ignored)."""
+def load_columns(path: str | Path, names: list[str]) -> list[np.ndarray]:
+    """The named columns of a CSV file with a header (other columns ignored), as float arrays."""
     path = Path(path)
     try:
         with path.open(newline="") as handle:
             reader = csv.DictReader(handle)
             header = reader.fieldnames or []
-            if "u" not in header or "y" not in header:
-                raise BadDataError(f"{path}: header is {header}; it must name the columns 'u' and 'y'")
-            u, y = [], []
+            missing = [name for name in names if name not in header]
+            if missing:
+                raise BadDataError(f"{path}: header is {header}; it must name the columns {names}")
+            columns = [[] for _ in names]
             for line, row in enumerate(reader, start=2):
-                u.append(_number(row["u"], path, line, "u"))
-                y.append(_number(row["y"], path, line, "y"))
+                for values, name in zip(columns, names):
+                    values.append(_number(row[name], path, line, name, names))
     except OSError as error:
         raise BadDataError(f"{path}: cannot read ({error.strerror})") from None
-    return checked_signals(u, y, name=str(path))
+    return [np.asarray(values, dtype=float) for values in columns]
 
 
-def _number(text: str | None, path: Path, line: int, column: str) -> float:
+def load_uy_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a CSV file with a header naming columns `u` and `y` (other columns ignored)."""
+    return checked_signals(*load_columns(path, ["u", "y"]), name=str(path))
+
+
+def _number(text: str | None, path: Path, line: int, column: str, names: list[str]) -> float:
     # A short row means the columns have different lengths; an empty cell is a NaN
     # (checked_signals names it); a word is refused here.
     if text is None:
-        raise BadDataError(f"{path}: line {line} has no {column} value: columns u and y have mismatched lengths")
+        raise BadDataError(f"{path}: line {line} has no {column} value: columns {' and '.join(names)} "
+                           "have mismatched lengths")
     if text.strip() == "":
         return float("nan")
     try:

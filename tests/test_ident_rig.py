@@ -56,3 +56,26 @@ def test_oscillation_and_friction_on_the_simulated_rig_fill_the_axis_model(capsy
     model = yaml.safe_load((tmp_path / "axis1.yaml").read_text())
     assert model["inertia"] == oscillation["inertia_kg_m2"]
     assert len(model["friction"]["tau_nm"]) > 40
+
+
+SWING_RIG = """
+timeouts: {sdo_s: 5.0, state_change_s: 5.0}
+axes:
+  - {node_id: 1}
+sim:
+  node_ids: [1]
+  defaults: {holding_brake: false, gravity_nm: 0.2, gravity_angle_rad: -1.5707963267948966,
+             coulomb_nm: 0.0, coulomb_ripple_nm: 0.0}
+"""
+
+
+def test_free_swing_of_the_simulated_arm_gives_its_inertia_and_the_recording_gives_it_again(capsys, tmp_path):
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(SWING_RIG)
+    # The simulated arm is a pendulum with m g l = gear * gravity_nm = 6.6 Nm: m = 3 kg, l = 0.22426 m.
+    arm = ["--mass", "3", "--l-mass", "0.22426", "--json"]
+    swing = run_json(capsys, "ident", "pendulum", "--sim", "--config", str(rig), "--out", str(tmp_path), *arm)
+    assert swing["omega_e"] == pytest.approx(np.sqrt(6.6 / 0.22), rel=1e-3)
+    assert swing["I_pivot"] == pytest.approx(0.22, rel=5e-3)
+    again = run_json(capsys, "ident", "pendulum", "--swing", str(tmp_path / "pendulum_swing.csv"), *arm)
+    assert again["I_pivot"] == swing["I_pivot"]
