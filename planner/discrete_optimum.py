@@ -43,7 +43,8 @@ so it tries every N upward from the lower bound. The lower bound
 (`lower_bound_samples`) comes from three relaxations with closed-form
 reachable sets: theta as a double integrator (torque and velocity limits, no
 jerk), omega as one (jerk and torque limits), theta as a triple integrator
-with the jerk limit alone.
+with the jerk limit alone. When the answer is the bound itself, one more LP
+at bound - 1 checks the bound (nothing below it was solved otherwise).
 
 Tolerances: HiGHS works to LP_TOLERANCE on the scaled problem; the returned u
 is corrected to land the re-simulated trajectory on the finish (rounding
@@ -355,7 +356,10 @@ def _omega_peak_excess(lp: _StepLP, x):
 
 def _feasible_input(s: AxisState, f: AxisState, lim: LimitValues, k: float, c: float, h: float, n: int,
                     mode: str):
-    """Solve the LP for n samples: (u (n,) Nm/s, scaled equality residual), or None if infeasible.
+    """Solve the LP for n samples, or None if infeasible.
+
+    Returns (u (n,) Nm/s, scaled equality residual, largest relative excess
+    of the solution's exact omega peaks over the limits, -inf if none).
 
     mode "outer": omega limits at the samples and OMEGA_CHECK_FRACTIONS only
     (a relaxation: infeasible proves that n samples cannot be done).
@@ -392,7 +396,8 @@ def _feasible_input(s: AxisState, f: AxisState, lim: LimitValues, k: float, c: f
         excess, s_peak = _omega_peak_excess(lp, result.x)
         cut = excess > LP_TOLERANCE
         if mode != "exact" or not cut.any():
-            return lp.values(result.x, "u"), float(np.max(np.abs(result.con), initial=0.0))
+            return (lp.values(result.x, "u"), float(np.max(np.abs(result.con), initial=0.0)),
+                    float(np.max(excess, initial=-np.inf)))
         steps = np.concatenate([steps, np.flatnonzero(cut)])
         s_in_step = np.concatenate([s_in_step, s_peak[cut]])
     raise RuntimeError(f"omega cuts did not converge at N = {n} samples in {MAX_CUT_ROUNDS} rounds")
@@ -483,14 +488,18 @@ def discrete_optimum(start, finish, limits, k: float, c: float, h: float, n_max:
     if found is None:
         return None
     outer_samples = found[0]
-    if exact_omega:
+    if outer_samples == n_lo > 1 and solve(n_lo - 1, "outer") is not None:
+        # Nothing below the bound was solved; one LP guards the analytic bound itself.
+        raise RuntimeError(f"lower_bound_samples = {n_lo} is wrong: {n_lo - 1} samples are feasible")
+    if exact_omega and found[1][2] > LP_TOLERANCE:
         # No N below outer_samples is feasible even with the relaxed omega constraint; the
         # first N from there whose inner (sufficient) or exact LP is feasible is the optimum.
+        # (Often the outer solution itself keeps omega between samples and this is skipped.)
         found = next(((n, solution) for n in range(outer_samples, n_max + 1)
                       if (solution := solve(n, "inner") or solve(n, "exact")) is not None), None)
         if found is None:
             return None
-    n, (u, residual) = found
+    n, (u, residual, _) = found
     u = _land_on_finish(s, f, lim, u, k, c, h)
     theta, omega, tau = zoh_simulate(s, u, k, c, h)
     return DiscreteOptimum(
