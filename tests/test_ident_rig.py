@@ -56,6 +56,12 @@ def test_oscillation_and_friction_on_the_simulated_rig_fill_the_axis_model(capsy
     model = yaml.safe_load((tmp_path / "axis1.yaml").read_text())
     assert model["inertia"] == oscillation["inertia_kg_m2"]
     assert len(model["friction"]["tau_nm"]) > 40
+    # Must-show 4: the planner plans with the identified inertia (thesis 4.6 case, 0.05 rad rest to rest).
+    identified = run_json(capsys, "plan", "--model", str(tmp_path / "axis1.yaml"), "--to", "0.05", "--json")
+    assumed = run_json(capsys, "plan", "--inertia", "0.1", "--to", "0.05", "--json")
+    same = run_json(capsys, "plan", "--inertia", repr(oscillation["inertia_kg_m2"]), "--to", "0.05", "--json")
+    assert assumed["samples"] == 106 and identified["samples"] > assumed["samples"]
+    assert identified["samples"] == same["samples"]
 
 
 SWING_RIG = """
