@@ -109,6 +109,8 @@ class SimRig:
             now = time.perf_counter()
             if now >= next_cycle:
                 self.max_late_s = max(self.max_late_s, now - next_cycle)
+                while not self._rx.empty():          # late cycles still see every frame sent before them
+                    self._take(self._rx.get_nowait())
                 self._run_cycles({node: 1 for node in self.drives})
                 next_cycle += pl.CYCLE_S
                 if now - next_cycle > 0.01:          # too far behind to catch up: skip, and say so
