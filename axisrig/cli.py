@@ -19,6 +19,7 @@ SUBCOMMAND_MODULES = [
     "axisrig.ident_cmd",
     "axisrig.drives_cmd",
     "axisrig.stream_cmd",
+    "axisrig.bench_cmd",
     "axisrig.sim_cmd",
 ]
 

@@ -1,0 +1,52 @@
+"""`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/benchmark.py)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 0")
+    return value
+
+
+def _repeats(text: str) -> int:
+    value = _count(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
+    return value
+
+
+def register(subparsers) -> None:
+    from planner.benchmark import DEFAULT_CASES, DEFAULT_REPEATS
+    from planner.random_cases import DEFAULT_SEED
+
+    bench = subparsers.add_parser("bench", help="benchmarks")
+    which = bench.add_subparsers(dest="benchmark", required=True)
+    parser = which.add_parser("plan", help="lock to first vs ruckig vs the discrete optimum: time, samples, limits")
+    parser.add_argument("--cases", type=_count, default=DEFAULT_CASES, metavar="N",
+                        help=f"seeded random cases besides the four thesis cases; default {DEFAULT_CASES}")
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="S", help=f"default {DEFAULT_SEED}")
+    parser.add_argument("--repeats", type=_repeats, default=DEFAULT_REPEATS, metavar="R",
+                        help=f"timed calls per case, the median counts; default {DEFAULT_REPEATS}")
+    parser.add_argument("--no-lp", action="store_true",
+                        help="skip the discrete optimum (LP, a few hundred ms per case)")
+    parser.add_argument("--json", action="store_true", help="also print the table as one JSON object (last line)")
+    parser.set_defaults(run=run_plan)
+
+
+def run_plan(args) -> int:
+    from planner.benchmark import format_report, run_benchmark
+
+    report = run_benchmark(args.cases, args.seed, args.repeats, with_lp=not args.no_lp,
+                           progress=lambda message: print(f"bench plan: {message}", file=sys.stderr, flush=True))
+    print(format_report(report))
+    if args.json:
+        print(json.dumps(report))
+    return 0
