@@ -88,6 +88,21 @@ def test_lp_against_ruckig_on_random_cases():
     assert set(differences) <= {0, 1}
 
 
+def test_feasibility_is_not_monotone_when_both_states_move():
+    """Blocked interval: 0.01 rad at 1.6 rad/s in and out (thesis limits u 100, tau 0.5, w 2).
+
+    Straight through takes 16 samples; slowing down cannot stretch that much,
+    since stopping and going again needs more than 0.01 rad, so mid-length
+    counts are infeasible until one long enough to overshoot, stop and come back.
+    """
+    limits, k, h = (100.0, -100.0, 0.5, -0.5, 2.0, -2.0), 330.0, 4e-4
+    start, finish = (0.0, 1.6, 0.0), (0.01, 1.6, 0.0)
+    assert discrete_optimum(start, finish, limits, k, 0.0, h).samples == 16
+    assert input_for_samples(start, finish, limits, k, 0.0, h, 40, mode="outer") is None
+    assert input_for_samples(start, finish, limits, k, 0.0, h, 150) is not None
+    assert ruckig_profile(start, finish, limits, k, 0.0, h).samples == 16
+
+
 def test_lp_search_finds_the_first_feasible_count_when_both_states_move():
     """Moving start and finish: feasibility need not be monotone in N, so no N in the 8 below may be feasible."""
     moving = [c for c in RANDOM_SAMPLE if c.start[1] != 0.0 and c.finish[1] != 0.0][:3]
