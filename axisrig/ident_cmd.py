@@ -34,8 +34,13 @@ def _print(result: dict, as_json: bool) -> None:
 def run_fit(args) -> int:
     from ident.report import fit_files
 
+    from axisrig.errors import UserError
+
+    columns = tuple(name.strip() for name in args.columns.split(","))
+    if len(columns) != 2:
+        raise UserError(f"ident fit: --columns is {args.columns!r}; give two names, input,output")
     result = fit_files(args.input, args.h, args.method, args.order, args.instruments, args.validate,
-                       args.torque_constant, args.instrument_order)
+                       args.torque_constant, args.instrument_order, columns, args.align)
     _print(result, args.json)
     return 0
 
@@ -195,6 +200,9 @@ def register(subparsers) -> None:
     fit.add_argument("--validate", help="CSV u,y for the residual tests (default: the fit data)")
     fit.add_argument("--torque-constant", type=float, default=1.0,
                      help="scale of the continuous output, e.g. MOTOR_TORQ_CONST 0.4884 Nm/A for torque")
+    fit.add_argument("--columns", default="u,y", help="input,output column names (a recording: tau_ref_nm,tau_nm)")
+    fit.add_argument("--align", action="store_true",
+                     help="move the output one sample later where it responds to the same sample's input")
     fit.add_argument("--json", action="store_true")
     fit.set_defaults(run=run_fit)
 

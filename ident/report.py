@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ident.arx import ArxModel, fit_ls
+from ident.arx import ArxModel, check_order, fit_ls
 from ident.d2c import ContinuousModel, d2c_zoh
 from ident.errors import BadDataError, NoContinuousModelError
 from ident.iv import INSTRUMENT_ORDER, fit_iv
-from ident.signals import load_uy_csv
+from ident.signals import aligned, checked_signals, load_columns
 from ident.validation import Validation, validate
 
 
@@ -63,28 +63,43 @@ def validation_dict(validation: Validation) -> dict:
 
 def fit_files(input_csv: str, h: float, method: str, order: int, instruments_csv: str | None = None,
               validate_csv: str | None = None, output_scale: float = 1.0,
-              instrument_order: int = INSTRUMENT_ORDER) -> dict:
-    """Fit one model from CSV files (columns u, y) and summarise it.
+              instrument_order: int = INSTRUMENT_ORDER, columns: tuple[str, str] = ("u", "y"),
+              align: bool = False) -> dict:
+    """Fit one model from CSV files (input and output columns, default u, y) and summarise it.
 
     ls: least squares on input. iv: the high-order instrument model from
     input, the IV estimate on the instruments file (the input itself when
     none is given). Tests on the validation file, else on the fit data.
+    align: move y one sample later where it already responds to the same
+    sample's u (signals.output_lead; e.g. sim_bus traces); reported per file.
     """
     if not (np.isfinite(h) and h > 0):
         raise BadDataError(f"h is {h!r}; the sample time must be a positive number of seconds")
     if method not in ("ls", "iv"):
         raise BadDataError(f"method is {method!r}; it must be 'ls' or 'iv'")
-    u, y = load_uy_csv(input_csv)
+    leads = {}
+
+    def load(path: str) -> tuple[np.ndarray, np.ndarray]:
+        u, y = checked_signals(*load_columns(path, list(columns)), name=path)
+        check_order(u, order, path)
+        if not align:
+            return u, y
+        u, y, leads[path] = aligned(u, y)
+        return u, y
+
+    u, y = load(input_csv)
     if method == "ls":
         model = fit_ls(u, y, order, input_csv)
         fit_data = (u, y)
     else:
-        second = load_uy_csv(instruments_csv) if instruments_csv else (u, y)
+        second = load(instruments_csv) if instruments_csv else (u, y)
         model = fit_iv(u, y, order, *second, instrument_order=instrument_order)
         fit_data = second
-    check_data = load_uy_csv(validate_csv) if validate_csv else fit_data
+    check_data = load(validate_csv) if validate_csv else fit_data
     validation = validate(model, *check_data)
     result = model_dict(model, h, output_scale)
     result["validated_on"] = validate_csv or "fit data (no --validate file)"
     result["tests"] = validation_dict(validation)
+    if align:
+        result["output_lead_samples"] = leads
     return result
