@@ -3,10 +3,11 @@
 One run measures, on the thesis cases and on seeded random cases
 (`planner.random_cases`):
 
-- planning time per case: the median of `repeats` calls timed with
-  time.perf_counter, after a warm-up that loads the numba-compiled planner
-  (and ruckig); for ruckig only `ruckig.Ruckig(1, h).calculate(inp, traj)`
-  with `DurationDiscretization.Discrete`, its input built beforehand;
+- planning time per case: the median (and the best, shown for the thesis
+  cases) of `repeats` calls timed with time.perf_counter, after a warm-up
+  that loads the numba-compiled planner (and ruckig); for ruckig only
+  `ruckig.Ruckig(1, h).calculate(inp, traj)` with
+  `DurationDiscretization.Discrete`, its input built beforehand;
 - durations in samples of h (ruckig: its Discrete duration / h);
 - the discrete optimum's sample count (`discrete_optimum`, the LP reference;
   a few hundred ms per case, so it can be left out);
@@ -46,7 +47,7 @@ PLANNERS = ("lock-to-first", "ruckig")
 
 @dataclass
 class CaseResult:
-    """One case measured: samples (N) and time (s, median of the repeats) of each planner.
+    """One case measured: samples (N) and time (s, median and best of the repeats) of each planner.
 
     optimum_samples: the LP's count (None when skipped or not found);
     violation: lock to first's largest relative limit violation;
@@ -57,9 +58,11 @@ class CaseResult:
     group: str
     samples: int | None = None
     plan_time_s: float | None = None
+    plan_best_s: float | None = None
     violation: float | None = None
     ruckig_samples: int | None = None
     ruckig_time_s: float | None = None
+    ruckig_best_s: float | None = None
     optimum_samples: int | None = None
     error: str | None = None
 
@@ -67,14 +70,14 @@ class CaseResult:
         self.error = message if self.error is None else f"{self.error}; {message}"
 
 
-def median_time_s(call, repeats: int):
-    """call() repeated; its last result and the median wall time of one call (s)."""
+def timed(call, repeats: int):
+    """call() repeated; its last result, the median and the best wall time of one call (s)."""
     times = []
     for _ in range(repeats):
         began = time.perf_counter()
         result = call()
         times.append(time.perf_counter() - began)
-    return result, float(np.median(times))
+    return result, float(np.median(times)), min(times)
 
 
 def planner_inputs(case: Case) -> tuple[State, State, Limits, AxisModel]:
@@ -85,7 +88,7 @@ def planner_inputs(case: Case) -> tuple[State, State, Limits, AxisModel]:
 def time_lock_to_first(case: Case, result: CaseResult, repeats: int) -> None:
     inputs = planner_inputs(case)
     try:
-        trajectory, result.plan_time_s = median_time_s(lambda: plan(*inputs), repeats)
+        trajectory, result.plan_time_s, result.plan_best_s = timed(lambda: plan(*inputs), repeats)
     except Exception as error:  # a failing case is counted, not the end of the run
         result.add_error(f"lock-to-first: {type(error).__name__}: {error}")
         return
@@ -97,11 +100,12 @@ def time_ruckig(case: Case, result: CaseResult, repeats: int) -> None:
     inp = ruckig_input(as_state(case.start), as_state(case.finish), case.limit_values, case.k, case.tau_ext,
                        discrete=True)
     trajectory = ruckig.Trajectory(1)
-    outcome, time_s = median_time_s(lambda: ruckig.Ruckig(1, case.h).calculate(inp, trajectory), repeats)
+    outcome, time_s, best_s = timed(lambda: ruckig.Ruckig(1, case.h).calculate(inp, trajectory), repeats)
     if outcome != ruckig.Result.Working:
         result.add_error(f"ruckig: {outcome}")
         return
-    result.ruckig_samples, result.ruckig_time_s = int(round(trajectory.duration / case.h)), time_s
+    result.ruckig_samples = int(round(trajectory.duration / case.h))
+    result.ruckig_time_s, result.ruckig_best_s = time_s, best_s
 
 
 def warm_up() -> None:
@@ -154,7 +158,7 @@ def scaling_rows(repeats: int) -> list[dict]:
         first = None
         for move in moves:
             limits = Limits.symmetric(u, tau, w)
-            trajectory, time_s = median_time_s(lambda: plan(State(0.0), State(move), limits, AxisModel()), repeats)
+            trajectory, time_s, _ = timed(lambda: plan(State(0.0), State(move), limits, AxisModel()), repeats)
             row = {"limits": {"u_max": u, "tau_max": tau, "w_max": w}, "move_rad": move,
                    "samples": trajectory.samples, "time_s": time_s, "time_per_sample_s": time_s / trajectory.samples,
                    "samples_ratio": None, "time_ratio": None}
@@ -232,9 +236,11 @@ def format_report(report: dict) -> str:
         f"target (Must show 3, lock to first on the thesis cases): median <= {_ms(t['median_time_s'])} ms, "
         f"p99 <= {_ms(t['p99_time_s'])} ms",
         "",
-        columns(["thesis case", "samples", "ruckig", "LP", "lock-to-first ms", "ruckig ms", "violation"],
+        columns(["thesis case", "samples", "ruckig", "LP", "lock-to-first ms", "best", "ruckig ms", "best",
+                 "violation"],
                 [[r["id"], _text(r["samples"]), _text(r["ruckig_samples"]), _text(r["optimum_samples"]),
-                  _ms(r["plan_time_s"]), _ms(r["ruckig_time_s"]), _text(r["violation"])]
+                  _ms(r["plan_time_s"]), _ms(r["plan_best_s"]), _ms(r["ruckig_time_s"]), _ms(r["ruckig_best_s"]),
+                  _text(r["violation"])]
                  for r in report["thesis_cases"]]),
         "",
         columns(["group", "planner", "cases", "failed", "median ms", "p99 ms", "samples median", "max", "total",
