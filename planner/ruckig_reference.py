@@ -117,9 +117,10 @@ def ruckig_worst_case(start, finish, limits, gear: float, inertia, tau_ext, h: f
     """ruckig's duration with the worst-case constant limits of a varying-dynamics axis (thesis 1).
 
     inertia (kg m^2, arm) and tau_ext (Nm, motor) are constants or callables
-    of the arm angle theta (rad); for a planner model whose callables take a
-    state, pass e.g. ``lambda th: model.inertia(State(th, 0.0, 0.0))``. They
-    are sampled on grid_points angles from start to finish. Worst case: the
+    of the arm angle theta (rad), as in the planner's AxisModel (pass
+    model.inertia and model.tau_ext as they are). They are sampled on
+    grid_points angles from start to finish (not beyond: an overshoot is not
+    covered). Worst case: the
     smallest k = gear / I, and for each acceleration limit the tau_ext that
     shrinks it (max_acceleration = k_min (tau_max + c_min), min_acceleration
     = k_min (tau_min + c_max)), jerk k_min min(u_max, -u_min). The start and
