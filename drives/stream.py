@@ -15,6 +15,7 @@ SIGINT quick-stops and disables every axis; what was recorded is kept
 """
 from __future__ import annotations
 
+import bisect
 import math
 import signal
 import sys
@@ -203,6 +204,9 @@ class _Streamer:
         self.capacity = capacity
         self.settle_cycles = int(round(options.settle_s / DRIVE_CYCLE_S))
         self.sent_frames = 0
+        self.sent_log: list[tuple[int, int]] = []
+        self.clock_offset = 0
+        self.confirmed_taken = 0
         self.consumed = 0
         self.min_level = self.target
         self.max_gap_s = 0.0
@@ -223,17 +227,17 @@ class _Streamer:
                 self._prefill_and_start()
                 self._loop()
                 self.timing = self.rig.sync.end_measure()
+                self._read_counters()
+                if self.stopped_by is None:
+                    self._end()
             except KeyboardInterrupt:
                 self.stopped_by = "SIGINT"
             except DrivesError as error:
                 self.stopped_by = str(error)
                 self._stop_all()
                 raise
-            self._read_counters()
             if self.stopped_by is not None:
                 self._stop_all()
-            else:
-                self._end()
         finally:
             self._restore_sigint(old_handler)
             self.monitor.close()
@@ -289,12 +293,36 @@ class _Streamer:
                 sync.send()
 
     def _consumed(self) -> int:
-        """Drive cycles run since the start SYNC (the host's count)."""
+        """Setpoints the drives have taken since the start SYNC, as the host counts them.
+
+        Lockstep: two per SYNC, exactly. Real time: the drives' clocks since the start
+        SYNC, less what the reports showed they are behind (`clock_offset`).
+        """
         sync = self.rig.sync
         if sync.realtime:
-            return int((time.perf_counter() - self.started_at) / DRIVE_CYCLE_S)
+            return max(0, self._wall_cycles(time.perf_counter()) - self.clock_offset)
         cycles_per_sync = int(round(self.config.sync_period_s / DRIVE_CYCLE_S))
         return (sync.count - self.sync0) * cycles_per_sync
+
+    def _wall_cycles(self, at: float) -> int:
+        return int((at - self.started_at) / DRIVE_CYCLE_S)
+
+    def _correct_clock(self, reports: list[Report]) -> None:
+        """Real time: re-anchor the host's count of consumed setpoints on a report set.
+
+        At report SYNC s a drive held `buffer_level` of what the host had sent before
+        SYNC s; so it had taken sent - level. The slowest axis counts (never overfill it).
+        """
+        sync = self.rig.sync
+        try:
+            sync_time, _ = sync.sent_at(self.sync0 + reports[0].sync, timeout_s=0.0)
+        except TimeoutError:
+            return   # too old to place; the next set will do
+        k = bisect.bisect_left(self.sent_log, (self.sync0 + reports[0].sync, -1)) - 1
+        sent_before = self.sent_log[k][1] if k >= 0 else 0
+        taken = min(sent_before - r.buffer_level for r in reports)
+        self.clock_offset = self._wall_cycles(sync_time) - taken
+        self.confirmed_taken = max(self.confirmed_taken, taken)
 
     def _top_up(self) -> None:
         now = time.perf_counter()
@@ -303,7 +331,10 @@ class _Streamer:
         level = max(0, SETPOINTS_PER_FRAME * self.sent_frames - self.consumed)
         self.min_level = min(self.min_level, level)
         wanted = -(-(self.consumed + self.target) // SETPOINTS_PER_FRAME)
-        room = (self.consumed + self.capacity) // SETPOINTS_PER_FRAME
+        # never more than a buffer beyond what the drives are known to have taken: a drive
+        # that lags the host's clock (real time) must not overflow and drop setpoints
+        known_taken = self.confirmed_taken if self.rig.sync.realtime else self.consumed
+        room = (known_taken + self.capacity) // SETPOINTS_PER_FRAME
         n = min(wanted, room, self.total_frames) - self.sent_frames
         if n > 0:
             self._send_frames(n)
@@ -314,6 +345,8 @@ class _Streamer:
             for node in self.nodes:
                 network.send_message(0x200 + node, self.frames[node][k])
         self.sent_frames += n
+        # (SYNC count when sent, setpoints sent so far): what a report at a later SYNC has seen
+        self.sent_log.append((self.rig.sync.count, SETPOINTS_PER_FRAME * self.sent_frames))
 
     def _pace_lockstep(self) -> None:
         """Stay at most one report period ahead of the drives: wait for the reports due."""
@@ -342,6 +375,8 @@ class _Streamer:
 
     def _take_reports(self, sets: list[list[Report]]) -> None:
         for reports in sets:
+            if self.rig.sync.realtime:
+                self._correct_clock(reports)
             for report in reports:
                 if report.statusword & cia402.FAULT_BIT and self.stopped_by is None:
                     self.stopped_by = self._fault_reason(report.node_id, report.statusword)
@@ -387,9 +422,15 @@ class _Streamer:
                 self.counters[node] = (None, None)
 
     def _end(self) -> None:
-        """Normal end: everything consumed and settled; back to idle."""
+        """Normal end: wait for the buffers to be empty (real time: a drive may lag the host's count), then idle."""
+        deadline = time.monotonic() + self.config.timeouts.monitor_s
         for node in self.nodes:
-            self.rig.drive(node).write_at(0x2200, 3, STREAM_IDLE)
+            drive = self.rig.drive(node)
+            while drive.read_at(0x2200, 2) > 0:
+                if time.monotonic() > deadline:
+                    raise NodeNotResponding(node, "by emptying its setpoint buffer", self.config.timeouts.monitor_s)
+                self.rig.tick()
+            drive.write_at(0x2200, 3, STREAM_IDLE)
 
     def _stop_all(self) -> None:
         """Quick stop every axis, stream idle, let the ramp run, disable every axis (never raises)."""

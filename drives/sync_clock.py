@@ -98,7 +98,7 @@ class RealtimeSync:
         self.missed = 0
         self.late = 0
         self.lock = threading.Lock()
-        self._sent_at: deque = deque(maxlen=256)   # (count, perf_counter) of the recent SYNCs
+        self._sent_at: deque = deque(maxlen=256)   # (count, perf_counter, time.time()) of the recent SYNCs
         self._lateness: list[float] | None = None   # recorded between begin_measure() and jitter()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -156,13 +156,14 @@ class RealtimeSync:
     def sent_at(self, count: int, timeout_s: float) -> tuple[float, float]:
         """(perf_counter, wall-clock time.time()) at which SYNC number `count` went out (waits for it)."""
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        while True:
             with self.lock:
                 for c, t, wall in self._sent_at:
                     if c == count:
                         return t, wall
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"SYNC {count} was not sent within {timeout_s} s")
             time.sleep(self.period_s / 4)
-        raise TimeoutError(f"SYNC {count} was not sent within {timeout_s} s")
 
     def stop(self) -> None:
         self._stop.set()
