@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from drives.errors import TrajectoryError
+from planner.trajectory import write_whole
 from drives.stream import StreamOptions
 from drives.trajectory_file import join, read_trajectory_csv
 
@@ -118,7 +119,7 @@ def run(args) -> int:
             if bar is not None:
                 bar.close()
     summary = result.summary()
-    (out / "result.json").write_text(json.dumps(summary, indent=1) + "\n")
+    write_whole(str(out / "result.json"), lambda f: f.write(json.dumps(summary, indent=1) + "\n"))
     if args.plot:
         from drives.plot import plot_stream
         plot_stream(result, args.plot)

@@ -87,7 +87,6 @@ class Timeouts:
     """Every wait on the bus ends after one of these (s)."""
 
     sdo_s: float = 0.5
-    boot_s: float = 2.0
     state_change_s: float = 1.0
     monitor_s: float = 2.0
 
@@ -165,7 +164,7 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
         raise ConfigError("config.sync_period_s", sync_period_s, f"must be a multiple of the drive cycle {DRIVE_CYCLE_S} s")
     t = top.mapping("timeouts")
     timeouts = Timeouts(**{name: t.number(name, getattr(Timeouts, name), 1e-3, 600.0)
-                           for name in ("sdo_s", "boot_s", "state_change_s", "monitor_s")})
+                           for name in ("sdo_s", "state_change_s", "monitor_s")})
     t.no_others()
     axes = tuple(_axis(entry, f"config.axes[{i}]", base_dir) for i, entry in enumerate(top.sequence("axes")))
     if not axes:

@@ -11,7 +11,7 @@ buffer_target_setpoints: 128
 # 0x2200:6. The in-process simulation in real time on a busy 2-core machine is itself
 # late by several ms at times and then runs its cycles back to back, so give it room.
 missed_cycles_allowed: 30
-timeouts: {sdo_s: 0.5, boot_s: 2.0, state_change_s: 1.0, monitor_s: 2.0}
+timeouts: {sdo_s: 0.5, state_change_s: 1.0, monitor_s: 2.0}   # every wait on the bus ends
 axes:
   - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,
      limits: {u_max: 100, tau_max: 0.5, omega_max: 2.0, position_min: -1.0, position_max: 1.0}}

@@ -44,8 +44,8 @@ class Jitter:
                    float(np.max(lateness_s)), len(lateness_s))
 
 
-class LockstepSync:
-    """SYNC on demand."""
+class _SyncProducer:
+    """What both timings count: SYNCs sent since Operational, and missed and late ones."""
 
     realtime = False
 
@@ -55,6 +55,10 @@ class LockstepSync:
         self.count = 0
         self.missed = 0
         self.late = 0
+
+
+class LockstepSync(_SyncProducer):
+    """SYNC on demand."""
 
     def reset_count(self) -> None:
         self.count = 0
@@ -80,7 +84,7 @@ def _raise_priority() -> str:
         return "normal"
 
 
-class RealtimeSync:
+class RealtimeSync(_SyncProducer):
     """SYNC every `period_s` from a thread, from `start()` until `stop()`.
 
     It runs as long as the drives are operational: a drive in Operation Enabled
@@ -92,11 +96,7 @@ class RealtimeSync:
     realtime = True
 
     def __init__(self, network, period_s: float):
-        self.network = network
-        self.period_s = period_s
-        self.count = 0
-        self.missed = 0
-        self.late = 0
+        super().__init__(network, period_s)
         self.lock = threading.Lock()
         self._sent_at: deque = deque(maxlen=256)   # (count, perf_counter, time.time()) of the recent SYNCs
         self._lateness: list[float] | None = None   # recorded between begin_measure() and jitter()
