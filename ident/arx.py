@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import linalg, signal
 
 from ident.errors import BadDataError, SingularRegressionError
 from ident.signals import checked_signals
@@ -113,12 +113,17 @@ def fit_ls(u, y, order: int, name: str = "data") -> ArxModel:
     u, y = checked_signals(u, y, name)
     check_order(u, order, name)
     phi, target = regression(u, y, order)
-    check_regular(phi, u, order)
-    # Column scaling keeps order-30 regressions well conditioned.
+    # Column scaling keeps order-30 regressions well conditioned; the QR factor R of
+    # [Phi Y] has Phi's singular values and gives theta without forming Phi^T Phi.
     norms = np.linalg.norm(phi, axis=0)
-    left, singular_values, right_t = np.linalg.svd(phi / norms, full_matrices=False)
-    theta = (right_t.T @ ((left.T @ target) / singular_values)) / norms
-    inverse_normal = (right_t.T / singular_values**2) @ right_t / np.outer(norms, norms)
+    if norms.min() == 0.0:
+        check_regular(phi, u, order)  # raises: a column of zeros
+    factor = np.linalg.qr(np.column_stack((phi / norms, target)), mode="r")
+    r, r_target = factor[: 2 * order, : 2 * order], factor[: 2 * order, 2 * order]
+    check_regular(r, u, order)
+    theta = linalg.solve_triangular(r, r_target) / norms
+    r_inverse = linalg.solve_triangular(r, np.eye(2 * order))
+    inverse_normal = (r_inverse @ r_inverse.T) / np.outer(norms, norms)
     return _model(order, theta, phi, target, inverse_normal, "ls")
 
 

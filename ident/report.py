@@ -1,4 +1,4 @@
-"""Plain-dict summaries of fits, d2c and pendulum results (for --json and report files)."""
+"""Plain-dict summaries of fits and d2c (for --json and report files), and the fit of CSV files."""
 from __future__ import annotations
 
 import numpy as np
