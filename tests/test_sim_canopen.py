@@ -60,6 +60,9 @@ def test_pdo_mapping_state_machine_and_modes_over_a_plain_master(bus):
     assert node.sdo[0x1A02][1].raw == 0x60640020 and node.sdo[0x1A02][2].raw == 0x60770010
     received = threading.Event()
     tpdo.add_callback(lambda pdo: received.set())
+    master.sync(5)
+    rig.wait_idle()
+    assert not received.wait(0.05)                              # PDOs only in operational
 
     node.nmt.state = "OPERATIONAL"
     statuswords = [node.sdo[0x6041].raw & 0x6F]
@@ -84,11 +87,24 @@ def test_pdo_mapping_state_machine_and_modes_over_a_plain_master(bus):
     assert (tpdo["Position actual value"].raw, tpdo["Torque actual value"].raw) == (position, torque)
 
 
+def test_segmented_and_block_download(bus):
+    master, rig, _ = bus
+    node = master.nodes[1]
+    node.sdo.download(0x6065, 0, struct.pack("<I", 12345), force_segment=True)
+    assert node.sdo[0x6065].raw == 12345
+    with node.sdo[0x6066].open("wb", size=2, block_transfer=True) as stream:
+        stream.write(struct.pack("<H", 25))
+    assert node.sdo[0x6066].raw == 25
+    node.sdo[0x2300]["sample_count"].raw = 100_000                  # the trace holds up to 100 000 samples
+    assert node.sdo[0x2300]["sample_count"].raw == 100_000
+
+
 BAD_REQUESTS = [
     ("missing object", 0x2999, 0, b"\x01\x00", 0x06020000),
     ("missing subindex", 0x6091, 7, b"\x01\x00\x00\x00", 0x06090011),
     ("value too high", 0x6072, 0, struct.pack("<H", 5000), 0x06090031),
     ("value too low", 0x2300, 3, struct.pack("<H", 0), 0x06090032),
+    ("more trace samples than 100 000", 0x2300, 4, struct.pack("<I", 100_001), 0x06090031),
     ("write to a read-only object", 0x6041, 0, b"\x00\x00", 0x06010002),
     ("write to a constant", 0x1000, 0, b"\x00\x00\x00\x00", 0x06010002),
     ("a mode the drive lacks (profile position)", 0x6060, 0, b"\x01", 0x06090030),
