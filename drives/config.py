@@ -104,8 +104,9 @@ class RigConfig:
     host_node_id: int = 127
     buffer_target_setpoints: int = 128
     # 0x2200:6: empty-buffer cycles (and SYNC periods without SYNC) a drive tolerates before
-    # quick-stopping. 10 (4 ms) rides out the millisecond hiccups of a Python host on a busy machine.
-    missed_cycles_allowed: int = 10
+    # quick-stopping. A Python host's SYNC thread on a busy shared machine stalls for up to
+    # ~20 ms at times (measured: axisrig stream --sim --realtime), so 30 periods = 24 ms.
+    missed_cycles_allowed: int = 30
     timeouts: Timeouts = field(default_factory=Timeouts)
 
     @property

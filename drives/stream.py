@@ -31,6 +31,7 @@ from planner.trajectory import write_whole
 from drives import cia402
 from drives.bus_load import check_bus_load
 from drives.config import DRIVE_CYCLE_S
+from drives.drive import EMCY_TEXT
 from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
 from drives.monitor import Monitor, Report
 from drives.setpoints import SETPOINTS_PER_FRAME, AxisSetpoints, axis_setpoints, check_trajectory, stream_cycles
@@ -228,6 +229,7 @@ class _Streamer:
                 self._loop()
                 self.timing = self.rig.sync.end_measure()
                 self._read_counters()
+                self._name_setpoint_loss()
                 if self.stopped_by is None:
                     self._end()
             except KeyboardInterrupt:
@@ -382,6 +384,13 @@ class _Streamer:
                     self.stopped_by = self._fault_reason(report.node_id, report.statusword)
             if self.options.on_progress is not None:
                 self.options.on_progress(min(1.0, reports[0].sync * 2 / max(1, self.cycles)))
+
+    def _name_setpoint_loss(self) -> None:
+        """EMCY 0x8700 is underrun or SYNC loss: the drive's underrun count tells which."""
+        for node, (_, underruns) in self.counters.items():
+            if self.stopped_by == f"node {node}: {EMCY_TEXT[0x8700]} (EMCY 0x8700)" and underruns is not None:
+                cause = f"setpoint underrun, {underruns} empty cycles" if underruns else "SYNC loss"
+                self.stopped_by = f"node {node}: {cause} (EMCY 0x8700)"
 
     def _fault_reason(self, node: int, statusword: int) -> str:
         """The EMCY that explains a fault bit, waiting a little for it (it may trail the TPDO)."""

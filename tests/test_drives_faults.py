@@ -40,7 +40,7 @@ def test_host_stops_sending_mid_move_and_the_drive_quick_stops_within_its_cycles
         trajectory = moves(rig)[1]                                  # 0.5 rad, 0.36 s
         result = rig.stream({1: trajectory}, StreamOptions(stop_sending_after_s=0.1, **QUIET))
         truth = sim.truth(1)
-    assert "EMCY 0x8700" in result.stopped_by and "node 1" in result.stopped_by
+    assert result.stopped_by == f"node 1: setpoint underrun, {allowed} empty cycles (EMCY 0x8700)"
     axis = result.axes[1]
     sent = axis.setpoints_sent                                        # all of them consumed, then empty cycles
     assert 0.1 / 4e-4 <= sent < trajectory.samples
