@@ -51,7 +51,7 @@ class CaseResult:
 
     optimum_samples: the LP's count (None when skipped or not found);
     violation: lock to first's largest relative limit violation;
-    error: why a planner failed on this case (its samples/time are then None).
+    error: why a planner or the LP failed on this case (its numbers are then None).
     """
 
     id: str
@@ -115,9 +115,17 @@ def warm_up() -> None:
         time_ruckig(case, CaseResult(case.id, "warm-up"), 1)
 
 
-def optimum_samples(case: Case) -> int | None:
-    optimum = discrete_optimum(case.start, case.finish, case.limits, case.k, case.tau_ext, case.h)
-    return None if optimum is None else optimum.samples
+def find_optimum(case: Case, result: CaseResult) -> None:
+    """The LP's sample count into result; a case the LP cannot settle is counted, not the end of the run."""
+    try:
+        optimum = discrete_optimum(case.start, case.finish, case.limits, case.k, case.tau_ext, case.h)
+    except Exception as error:
+        result.add_error(f"LP: {type(error).__name__}: {error}")
+        return
+    if optimum is None:
+        result.add_error("LP: no feasible sample count found")
+        return
+    result.optimum_samples = optimum.samples
 
 
 def _percentiles_s(times: list[float]) -> tuple[float | None, float | None]:
@@ -189,7 +197,7 @@ def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeat
         # After the timing, so the LP's memory traffic does not disturb it.
         began = time.perf_counter()
         for number, ((_, case), result) in enumerate(zip(cases, results), start=1):
-            result.optimum_samples = optimum_samples(case)
+            find_optimum(case, result)
             if number % 50 == 0 or number == len(cases):
                 progress(f"discrete optimum (LP): {number}/{len(cases)} cases, {time.perf_counter() - began:.0f} s")
     progress("scaling")
