@@ -80,12 +80,27 @@ def run_pendulum(args) -> int:
     return 0
 
 
-def _progress_bar(done: int, total: int) -> None:
-    """A one-line bar on stderr (long experiments show progress)."""
+class _ProgressBar:
+    """A one-line bar on stderr, redrawn when the percentage changes (long experiments show progress)."""
+
     width = 30
-    filled = width * done // max(total, 1)
-    end = "\n" if done >= total else ""
-    print(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done // max(total, 1):3d} %", end=end, file=sys.stderr)
+
+    def __init__(self):
+        self.shown = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        percent = 100 * done // max(total, 1)
+        if percent == self.shown:
+            return
+        self.shown = percent
+        filled = self.width * percent // 100
+        end = "\n" if percent >= 100 else ""
+        print(f"\r[{'#' * filled}{'.' * (self.width - filled)}] {percent:3d} %", end=end, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        """End the bar's line if the experiment stopped before 100 %."""
+        if 0 <= self.shown < 100:
+            print(file=sys.stderr)
 
 
 @contextlib.contextmanager
@@ -115,8 +130,12 @@ def _run_experiment(args, experiment, settings) -> int:
 
     out = Path(args.out)
     model_path = out / f"axis{args.axis}.yaml"
+    bar = _ProgressBar()
     with _experiment_axis(args) as axis:
-        report = experiment(axis, settings, out, model_path, _progress_bar)
+        try:
+            report = experiment(axis, settings, out, model_path, bar)
+        finally:
+            bar.close()
     report["model_file"] = str(model_path)
     _print(report, args.json)
     return 0

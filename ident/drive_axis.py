@@ -14,7 +14,7 @@ import numpy as np
 from drives.config import DRIVE_CYCLE_S
 from drives.stream import StreamOptions
 
-from ident.errors import ExperimentConfigError
+from ident.errors import ExperimentConfigError, ExperimentStopped
 
 CSP, CST = 8, 10
 TRACE_SIGNALS = (1, 2, 3, 4)
@@ -47,6 +47,7 @@ class DriveAxis:
         self.drive = rig.drive(node_id)
         self.scaling = rig.scalings[node_id]
         self.gear = self.scaling.gear
+        self.limits = rig.config.axis(node_id).limits
         self._mode = CSP
         self._trace_sample_s = TRACE_TICK_S
 
@@ -76,7 +77,15 @@ class DriveAxis:
             self.drive.enable()
         self.drive.write_at(0x6071, 0, int(self.scaling.to_per_mille(tau_nm)))
         self.rig.settle(cycles * self.cycle_s)
-        return self.state()
+        theta, omega = self.state()
+        # Torque mode has no position limit of its own: the experiment keeps the axis in range.
+        if not self.limits.position_min <= theta <= self.limits.position_max:
+            self.drive.quick_stop()
+            raise ExperimentStopped(
+                f"node {self.node_id}: the axis reached {theta:.4f} rad, outside its position range "
+                f"[{self.limits.position_min:g}, {self.limits.position_max:g}] rad; quick-stopped "
+                "(lower the amplitude or raise the mean shift k / damping)")
+        return theta, omega
 
     def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
         self._set_mode(CSP)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ident.arx import fit_ls
-from ident.errors import ExperimentConfigError
+from ident.errors import ExperimentConfigError, SingularRegressionError
 from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
 from ident.iv import INSTRUMENT_ORDER, fit_iv
 from ident.prbs import prbs_bits
@@ -104,11 +104,19 @@ def fit_prbs(paths: list[Path], h: float, ls_orders=(1, 2, 3, 4, INSTRUMENT_ORDE
     Returns (JSON-ready report, every Validation, the chosen Validation).
     """
     (u1, y1, lead), (u2, y2, _), (uv, yv, _) = io_of(paths[0]), io_of(paths[1]), io_of(paths[-1])
-    models = [fit_ls(u1, y1, order) for order in ls_orders]
-    models += [fit_iv(u1, y1, order, u2, y2) for order in iv_orders]
+    models, refused = [], []
+    fits = [("ls", order, lambda n: fit_ls(u1, y1, n)) for order in ls_orders]
+    fits += [("iv", order, lambda n: fit_iv(u1, y1, n, u2, y2)) for order in iv_orders]
+    for method, order, fit in fits:
+        try:
+            models.append(fit(order))
+        except SingularRegressionError as error:
+            # e.g. noise-free data of a second-order loop: order 3 has a cancelling pole-zero pair
+            refused.append({"method": method, "order": order, "error": str(error)})
     validations = [validate(model, uv, yv) for model in models]
     chosen = select_order([v for v in validations if v.model.method == "iv"], level="99")
-    report = {"h": h, "records": [str(p) for p in paths], "output_lead_samples": lead, "models": []}
+    report = {"h": h, "records": [str(p) for p in paths], "output_lead_samples": lead, "models": [],
+              "refused": refused}
     for validation in validations:
         entry = model_dict(validation.model, h)
         entry["tests"] = validation_dict(validation)

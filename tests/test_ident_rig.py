@@ -85,3 +85,16 @@ def test_free_swing_of_the_simulated_arm_gives_its_inertia_and_the_recording_giv
     assert swing["I_pivot"] == pytest.approx(0.22, rel=5e-3)
     again = run_json(capsys, "ident", "pendulum", "--swing", str(tmp_path / "pendulum_swing.csv"), *arm)
     assert again["I_pivot"] == swing["I_pivot"]
+
+
+def test_prbs_that_drives_the_axis_out_of_range_is_stopped_and_keeps_its_recording(capsys, tmp_path, rig_file):
+    # Without the mean shift of Eq. 3.1 (k = 0, no damping) the axis drifts away.
+    code = main(["ident", "prbs", "--sim", "--config", rig_file, "--out", str(tmp_path), "--amplitude", "1.5",
+                 "--k", "0", "--damping", "0", "--json"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "outside its position range [-1, 1] rad; quick-stopped" in err
+    sidecar = json.loads((tmp_path / "prbs_1_commands.json").read_text())
+    lines = (tmp_path / "prbs_1_commands.csv").read_text().splitlines()
+    assert sidecar["status"] == "interrupted: ExperimentStopped"
+    assert sidecar["rows"] == len(lines) - 1 > 10  # every bit commanded until the stop
