@@ -451,11 +451,15 @@ class SimDrive:
 
     # ------------------------------------------------------------------ EMCY and faults
     def _emcy(self, code: int) -> None:
+        """An error: error register, error history 0x1003, EMCY frame."""
         self.v[(0x1001, 0)] = _ERROR_REGISTER.get(code >> 12, 0x01)
         for sub in range(8, 1, -1):
             self.v[(0x1003, sub)] = self.v[(0x1003, sub - 1)]
         self.v[(0x1003, 1)] = code
         self.v[(0x1003, 0)] = min(self.v[(0x1003, 0)] + 1, 8)
+        self._send_emcy(code)
+
+    def _send_emcy(self, code: int) -> None:
         if self.nmt in (PRE_OPERATIONAL, OPERATIONAL):
             self.send(self.v[(0x1014, 0)] & 0x7FF, struct.pack("<HB5x", code, self.v[(0x1001, 0)]))
 
@@ -519,10 +523,10 @@ class SimDrive:
     def _fault_reset(self) -> None:
         self.v[(0x603F, 0)] = 0
         self.v[(0x1001, 0)] = 0
-        if self.v[(0x2200, 3)] == 1 and self.missed:
-            self._w_stream(0x2200, 3, 0)
+        self._w_stream(0x2200, 3, 0)             # the fault ended the stream: idle, buffer cleared
         self.injected.clear()
         self._enter(SWITCH_ON_DISABLED)
+        self._send_emcy(0x0000)                   # error reset
 
     def _quick_stop(self) -> None:
         option = self.v[(0x605A, 0)]

@@ -18,7 +18,6 @@ from canopen.sdo.constants import (
 
 from sim_bus.objects import SdoAbort
 
-ABORT_GENERAL = 0x0800_0000
 BLOCK_SIZE = 127
 
 

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from sim_bus import SimRig
-from sim_master import Master, emcy_codes, unique_channel
+from sim_master import Master, emcy_codes, unique_channel, wait_for
 
 SPEED_INC = 100                       # increments per 0.4 ms drive cycle: 0.73 rad/s at the arm
 FAULT_STATE = 0x08
@@ -109,9 +109,10 @@ def test_fault_emcy_fault_state_and_no_motion_until_reset(rig_and_master, name):
     node.sdo[0x6040].raw = 0x80                                 # fault reset
     assert node.sdo[0x6041].raw & 0x4F == 0x40                  # Switch On Disabled
     assert node.sdo[0x603F].raw == 0 and node.sdo[0x1001].raw == 0
+    assert node.sdo[0x2200]["stream_control"].raw == 0          # the stream ended with the fault
+    assert wait_for(lambda: len(node.emcy.log) == 2) and node.emcy.log[-1].code == 0x0000   # error reset
     master.enable(1)
-    node.sdo[0x2200]["stream_control"].raw = 0                  # a fresh stream
-    node.sdo[0x2200]["stream_control"].raw = 1
+    node.sdo[0x2200]["stream_control"].raw = 1                  # a fresh stream
     stream(master, 30, heartbeat_every=5)
     rig.wait_idle()
     assert node.sdo[0x6041].raw & 0x6F == OPERATION_ENABLED
