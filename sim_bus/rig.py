@@ -14,6 +14,7 @@ them, so a test sees the effect of everything it sent.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import queue
 import threading
 import time
@@ -30,6 +31,7 @@ from sim_bus.drive import SimDrive
 from sim_bus.errors import SimConfigError
 
 _WAKE = object()          # put into the bus' receive queue: run the queued calls now
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,14 +69,17 @@ class SimRig:
         self.drives: dict[int, SimDrive] = {}
         self._routes: dict[int, list] = {}
         self._stall_until = 0.0
+        self.errors: list[BaseException] = []   # internal errors met while handling frames (bugs)
 
     # ------------------------------------------------------------------ life cycle
     def __enter__(self) -> "SimRig":
         self.start()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
         self.stop()
+        if self.errors and exc_type is None:
+            raise RuntimeError(f"sim_bus met {len(self.errors)} internal error(s); the first: {self.errors[0]!r}")
 
     def start(self) -> None:
         """Open the bus, boot every drive (boot-up messages), start the simulation thread."""
@@ -111,7 +116,7 @@ class SimRig:
                 self.max_late_s = max(self.max_late_s, now - next_cycle)
                 while not self._rx.empty():          # late cycles still see every frame sent before them
                     self._take(self._rx.get_nowait())
-                self._run_cycles({node: 1 for node in self.drives})
+                self._guarded(self._run_cycles, {node: 1 for node in self.drives})
                 next_cycle += pl.CYCLE_S
                 if now - next_cycle > 0.01:          # too far behind to catch up: skip, and say so
                     self.overruns += 1
@@ -135,7 +140,14 @@ class SimRig:
             return
         if self._stall_until and time.perf_counter() < self._stall_until:
             return
-        self._on_frame(item)
+        self._guarded(self._on_frame, item)
+
+    def _guarded(self, function, argument) -> None:
+        try:
+            function(argument)
+        except Exception as error:                  # a bug: report it, keep the simulation running
+            log.exception("sim_bus: %s(%s)", function.__name__, argument)
+            self.errors.append(error)
 
     def _call(self, function: Callable):
         """Run `function` on the simulation thread after every frame sent before this call."""
