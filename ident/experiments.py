@@ -60,7 +60,7 @@ def oscillation_experiment(axis: ExperimentAxis, settings: OscillationSettings, 
 
 def friction_experiment(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
                         model_path: str | Path, progress: Progress = no_progress) -> dict:
-    """Thesis 4.4: friction maps (Fig. 4.1), feedforward re-run (Fig. 4.2), the table into the model."""
+    """Thesis 4.4: friction maps (Fig. 4.1), feedforward re-runs (Figs. 4.2-4.3), the table into the model."""
     out_dir = Path(out_dir)
     passes = run_friction(axis, settings, out_dir, progress)
     figures.friction_figure({"low": passes["low"].friction, "high": passes["high"].friction},
@@ -68,6 +68,9 @@ def friction_experiment(axis: ExperimentAxis, settings: FrictionSettings, out_di
     figures.friction_figure({"low": passes["low_ff"].feedback, "high": passes["high_ff"].feedback},
                             out_dir / "friction_with_feedforward.png",
                             "Torque left to the feedback with the low-speed feedforward")
+    figures.friction_figure({"high, low-speed table": passes["high_ff"].feedback,
+                             "high, high-speed table": passes["high_ff_high"].feedback},
+                            out_dir / "friction_high_feedforward.png", "High speed: feedforward from either run")
     report = friction_summary(passes)
     update_axis_model(model_path, friction=passes["low"].friction,
                       identified={"friction": "constant-speed run at "

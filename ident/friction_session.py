@@ -83,13 +83,15 @@ def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: floa
 
 def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
                  progress: Progress = no_progress) -> dict:
-    """Figs. 4.1-4.2: low and high speed without, then with the low-speed feedforward."""
+    """Figs. 4.1-4.3: low and high speed without feedforward, both with the low-speed table, and the
+    high speed with its own table (which, in the thesis, helped no more than the low-speed one)."""
     settings.check()
     passes = {}
-    plan = [("low", settings.low_speed_rad_s, False), ("high", settings.high_speed_rad_s, False),
-            ("low_ff", settings.low_speed_rad_s, True), ("high_ff", settings.high_speed_rad_s, True)]
-    for number, (name, speed, with_ff) in enumerate(plan):
-        table = passes["low"].friction if with_ff else None
+    plan = [("low", settings.low_speed_rad_s, None), ("high", settings.high_speed_rad_s, None),
+            ("low_ff", settings.low_speed_rad_s, "low"), ("high_ff", settings.high_speed_rad_s, "low"),
+            ("high_ff_high", settings.high_speed_rad_s, "high")]
+    for number, (name, speed, table_from) in enumerate(plan):
+        table = passes[table_from].friction if table_from else None
         passes[name] = run_pass(axis, settings, speed, table, out_dir, f"friction_{name}")
         progress(number + 1, len(plan))
     return passes
@@ -101,5 +103,6 @@ def summary(passes: dict) -> dict:
         "feedback_rms_nm": {name: p.feedback_rms_nm for name, p in passes.items()},
         "reduction_low": 1.0 - passes["low_ff"].feedback_rms_nm / passes["low"].feedback_rms_nm,
         "reduction_high": 1.0 - passes["high_ff"].feedback_rms_nm / passes["high"].feedback_rms_nm,
+        "reduction_high_own_table": 1.0 - passes["high_ff_high"].feedback_rms_nm / passes["high"].feedback_rms_nm,
         "feedforward_table": passes["low"].friction.as_dict(),
     }
