@@ -188,3 +188,29 @@ def test_trace_at_0_1_ms_holds_the_tpdo_values():
         assert abs(sample[2] / RATED_NM * 1000 - torque) <= 0.5 + 1e-3
         compared += 1
     assert compared == syncs - 1 and frames[0x181][-1] != frames[0x181][1]
+
+
+def test_encoder_quantisation_and_coloured_noise_as_configured():
+    config = {"seed": 3, "defaults": {"position_noise_inc": 5.0, "torque_noise_nm": 0.02, "noise_corner_hz": 200.0,
+                                      "initial_angle_rad": 0.3}}
+    channel = unique_channel("noise")
+    with SimRig(channel=channel, node_ids=[1], config=config) as rig:
+        master = Master(channel)
+        try:
+            node = master.nodes[1]
+            node.nmt.state = "OPERATIONAL"                      # power off: the brake holds the arm still
+            arm_trace(node, [1, 4], count=10000)                # 1 s at 0.1 ms
+            master.sync(1250)
+            position, torque = read_trace(master, rig, 2).T
+            theta = rig.truth(1).theta_rad
+        finally:
+            master.close()
+    inc_per_rad = 65536 * 33 / (2 * math.pi)
+    counts = position * inc_per_rad
+    assert np.allclose(counts, np.round(counts), atol=0.05)     # whole increments: the encoder's quantisation
+    noise = counts - theta * inc_per_rad
+    a = math.exp(-2 * math.pi * 200.0 * STEP_S)                 # first-order colouring at the 0.1 ms step
+    for values, std in ((noise, 5.0), (torque, 0.02)):
+        assert np.std(values) == pytest.approx(std, rel=0.15)
+        lag1 = np.corrcoef(values[:-1], values[1:])[0, 1]
+        assert lag1 == pytest.approx(a, abs=0.05)               # coloured, not white
