@@ -13,7 +13,7 @@ from ident.experiment_axis import ExperimentAxis, Progress, no_progress
 from ident.friction_session import FrictionSettings, run_friction, summary as friction_summary
 from ident.model_file import update_axis_model, write_whole
 from ident.oscillation_session import OscillationSettings, run_oscillation, summary as oscillation_summary
-from ident.prbs_session import PrbsSettings, fit_prbs, record_prbs
+from ident.prbs_session import PrbsSettings, fit_prbs, io_of, record_prbs
 from ident.report import model_dict
 
 
@@ -35,7 +35,8 @@ def prbs_experiment(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str |
     figures.correlation_figure(iv, "autocorrelation", out_dir / "iv_autocorrelation.png", "IV: residual autocorrelation")
     figures.correlation_figure(iv, "cross_correlation", out_dir / "iv_crosscorrelation.png",
                                "IV: residual/input cross-correlation")
-    figures.step_figure(iv, settings.sample_time_s, out_dir / "iv_step_responses.png")
+    u, y, _ = io_of(paths[-1])
+    figures.step_figure(iv, settings.sample_time_s, out_dir / "iv_step_responses.png", record=(u, y))
     loop = model_dict(chosen.model, settings.sample_time_s)
     current_loop = {**loop["continuous"], "input": "torque reference (Nm)", "output": "torque (Nm)",
                     "discrete": {"h": loop["h"], "a": loop["a"], "b": loop["b"]}}

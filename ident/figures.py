@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file-only backend)
 import numpy as np  # noqa: E402
 
+from ident.arx import simulate  # noqa: E402
 from ident.validation import step_response  # noqa: E402
 
 COLOURS = ["red", "green", "blue", "magenta", "cyan", "orange", "black"]
@@ -42,15 +43,26 @@ def correlation_figure(validations, which: str, path: str | Path, title: str) ->
     return _save(figure, Path(path))
 
 
-def step_figure(validations, h: float, path: str | Path, samples: int = 200) -> Path:
-    """Unit-step responses of the models (Fig. 4.8)."""
+def step_figure(validations, h: float, path: str | Path, record=None, samples: int = 200) -> Path:
+    """Fig. 4.8: the models' responses to the measured input around its first PRBS flip (`record` =
+    (u, y), with the measured input in magenta and output in orange), or to a unit step without one."""
     figure, axes = plt.subplots(figsize=(8, 4.5))
     t_ms = np.arange(samples) * h * 1e3
+    if record is not None:
+        u, y = record
+        steps = np.abs(np.diff(u))
+        edge = int(np.flatnonzero(steps >= 0.5 * steps.max())[0]) + 1  # a PRBS flip, not a mean-shift update
+        start = max(edge - samples // 10, 0)
+        u, y = u[start : start + samples], y[start : start + samples]
+        t_ms = t_ms[: len(u)]
+        axes.plot(t_ms, u, color="magenta", label="input (measured)")
+        axes.plot(t_ms, y, color="orange", label="output (measured)")
     for colour, validation in zip(COLOURS, validations):
         label = f"{validation.model.method.upper()} n = {validation.model.order}"
-        axes.plot(t_ms, step_response(validation.model, samples), color=colour, label=label)
+        response = simulate(validation.model, u, y) if record is not None else step_response(validation.model, samples)
+        axes.plot(t_ms, response, color=colour, label=label)
     axes.set_xlabel("time (ms)")
-    axes.set_ylabel("output per unit input")
+    axes.set_ylabel("torque (Nm)" if record is not None else "output per unit input")
     axes.set_title("Step responses")
     axes.legend(fontsize=8)
     return _save(figure, Path(path))
