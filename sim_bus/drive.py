@@ -71,7 +71,6 @@ _STRUCT = {0x2: "b", 0x3: "h", 0x4: "i", 0x5: "B", 0x6: "H", 0x7: "I", 0x8: "f"}
 class _Pdo:
     """One PDO as its communication and mapping records say, ready to pack or unpack."""
 
-    number: int
     cob_id: int
     valid: bool
     trans_type: int
@@ -89,6 +88,7 @@ class SimDrive:
                  send: Callable[[int, bytes], None], routes_changed: Callable[[], None]):
         self.node_id = node_id
         self.axis = axis
+        self.configured_plant = plant    # the rig file's; SDO may change inertia and tau_ext until a reset
         self.plant = plant
         self.bank = bank
         self._send_frame = send
@@ -96,7 +96,6 @@ class SimDrive:
         self.objects = ObjectStore(node_id)
         self.v = self.objects.values
         self.sdo = SdoServer(self._sdo_read, self._sdo_write)
-        self.trace = TraceRecorder()
         self.inc_per_rad = pl.ENCODER_INCREMENTS * plant.gear / (2 * math.pi)
         self.rated_torque_nm = 0.0
         self.time_us = 0
@@ -123,7 +122,8 @@ class SimDrive:
     # ------------------------------------------------------------------ resets, NMT
     def _reset_application(self) -> None:
         self.objects.reset(0x2000, 0xFFFF)
-        plant = self.plant
+        plant = self.plant = self.configured_plant
+        self.bank.set_plant(self.axis, plant)
         self.v[(0x2000, 0)] = plant.motor_torque_constant_nm_per_a
         self.v[(0x2001, 0)] = plant.pos_kv_per_s
         self.v[(0x2002, 0)] = plant.speed_kv_a_s_per_rad
@@ -282,6 +282,7 @@ class SimDrive:
                 self.buffer.clear()
                 self.v[(0x2200, 2)] = 0
                 self.v[(0x2200, 4)] = 0
+                self.v[(0x2200, 5)] = 0
                 self.missed = 0
             elif value == 1 and previous != 1:
                 self.trace.stream_started()
@@ -374,11 +375,11 @@ class SimDrive:
         return bits
 
     def _build_pdos(self) -> None:
-        self.rpdos = [self._pdo(0x1400 + n, n + 1) for n in range(4)]
-        self.tpdos = [self._pdo(0x1800 + n, n + 1) for n in range(4)]
+        self.rpdos = [self._pdo(0x1400 + n) for n in range(4)]
+        self.tpdos = [self._pdo(0x1800 + n) for n in range(4)]
         self.timed_tpdos = [p for p in self.tpdos if p.valid and p.trans_type >= 254 and p.event_timer_us]
 
-    def _pdo(self, comm: int, number: int) -> _Pdo:
+    def _pdo(self, comm: int) -> _Pdo:
         cob = self.v[(comm, 1)]
         mapping = comm + 0x200
         keys = []
@@ -389,7 +390,7 @@ class SimDrive:
             keys.append(key)
             fmt += _STRUCT[self.objects.entries[key].data_type]
         timer = self.v.get((comm, 5), 0)
-        return _Pdo(number, cob & 0x7FF, not cob & 0x8000_0000, self.v[(comm, 2)], keys, struct.Struct(fmt),
+        return _Pdo(cob & 0x7FF, not cob & 0x8000_0000, self.v[(comm, 2)], keys, struct.Struct(fmt),
                     event_timer_us=timer * 1000, next_event_us=self.time_us + timer * 1000)
 
     # ------------------------------------------------------------------ PDOs, SYNC, heartbeat
