@@ -25,9 +25,9 @@ from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_pr
 from ident.iv import INSTRUMENT_ORDER, fit_iv
 from ident.prbs import prbs_bits
 from ident.recording import RecordingWriter, read_recording
-from ident.signals import aligned, checked_signals
 from ident.report import model_dict, validation_dict
-from ident.validation import select_order, step_response, validate
+from ident.signals import aligned, checked_signals
+from ident.validation import select_order, validate
 
 COMMAND_COLUMNS = ["t_s", "prbs", "tau_cmd_nm", "theta_rad", "omega_rad_s"]
 
@@ -124,7 +124,3 @@ def fit_prbs(paths: list[Path], h: float, ls_orders=(1, 2, 3, 4, INSTRUMENT_ORDE
     report["chosen"] = {"method": chosen.model.method, "order": chosen.model.order}
     return report, validations, chosen
 
-
-def step_responses(validations, samples: int = 200) -> dict:
-    """Unit-step responses (Fig. 4.8) of every model, by 'method order'."""
-    return {f"{v.model.method} {v.model.order}": step_response(v.model, samples) for v in validations}
