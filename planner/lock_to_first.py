@@ -44,15 +44,16 @@ from planner.sync import join_window
 # A patch [value, forward path, backward path, p, q, u_sync, a, b]; value is the
 # position the patch ends at.
 PATCH_FIELDS = 8
-# (m, r) of the four paths: forward up, forward down, backward up, backward down.
-FORWARD_FRAMES = ((1.0, 1.0), (-1.0, 1.0))
-BACKWARD_FRAMES = ((-1.0, -1.0), (1.0, -1.0))
+# (m, r, landing) of the paths: forward and backward, pushing up and down, each with both
+# approaches to the velocity limit (`steps.velocity_peak`).
+FORWARD_FRAMES = ((1.0, 1.0, True), (-1.0, 1.0, True), (1.0, 1.0, False), (-1.0, 1.0, False))
+BACKWARD_FRAMES = ((-1.0, -1.0, True), (1.0, -1.0, True), (-1.0, -1.0, False), (1.0, -1.0, False))
 MAX_SAMPLES = 2_000_000
 
 
 # Patches are kept per combination of forward path, sync sign and backward path,
 # so that the two interpolated patches can be of one kind (close to each other).
-COMBINATIONS = 8
+COMBINATIONS = len(FORWARD_FRAMES) * 2 * len(BACKWARD_FRAMES)
 
 
 @njit(cache=True)
@@ -68,10 +69,46 @@ def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
 
 
 @njit(cache=True)
+def _sync_total(n, p, q, tau_start, u_sync, bwd, bi, h):
+    """a + b of a window of q sync samples from torque tau_start to backward sample n - p - q - 2."""
+    return (bwd[bi, n - p - q - 2, 2] - tau_start - u_sync * q * h) / h
+
+
+@njit(cache=True)
+def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max):
+    """(first, last): the q in [q_bottom, q_top] whose a + b lies in [2 u_min, 2 u_max] (empty: last < first)."""
+    low = 2.0 * u_min * (1 + 1e-12)
+    high = 2.0 * u_max * (1 + 1e-12)
+    sign = 1.0 if u_sync < 0 else -1.0   # sign * total rises with q
+    if q_top < q_bottom:
+        return 1, 0
+    # first q with sign * total >= the near end of the band
+    near = low if sign > 0 else -high
+    far = high if sign > 0 else -low
+    lo_q, hi_q = q_bottom, q_top + 1
+    while lo_q < hi_q:
+        mid = (lo_q + hi_q) // 2
+        if sign * _sync_total(n, p, mid, tau_start, u_sync, bwd, bi, h) >= near:
+            hi_q = mid
+        else:
+            lo_q = mid + 1
+    first = lo_q
+    # last q with sign * total <= the far end
+    lo_q, hi_q = first, q_top + 1
+    while lo_q < hi_q:
+        mid = (lo_q + hi_q) // 2
+        if sign * _sync_total(n, p, mid, tau_start, u_sync, bwd, bi, h) > far:
+            hi_q = mid
+        else:
+            lo_q = mid + 1
+    return first, lo_q - 1
+
+
+@njit(cache=True)
 def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, c_table, tol):
     """Per combination, the patch of n samples ending closest to the finish from above (hi) and below (lo).
 
-    fwd, bwd: (2, L + 1, 3) real states of the forward and backward paths.
+    fwd, bwd: (paths, L + 1, 3) real states of the forward and backward paths.
     Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
     hi = np.empty((COMBINATIONS, PATCH_FIELDS))
@@ -86,7 +123,8 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
     last_b = bwd.shape[1] - 1
     x = np.empty(3)
     target = np.empty(3)
-    for fi in range(2):
+    n_back = bwd.shape[0]
+    for fi in range(fwd.shape[0]):
         for p in range(min(n - 2, last_f) + 1):
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
@@ -100,15 +138,15 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
                 else:
                     q_top = int((tau_max - x[2] - 2.0 * u_min * h) / (u_sync * h)) + 1
                 q_top = min(q_top, n - p - 2)
-                for q in range(q_top + 1):
-                    j = n - p - q - 2
-                    if j > last_b:
-                        continue
-                    tau_window = x[2] + u_sync * q * h
-                    for bi in range(2):
-                        total = (bwd[bi, j, 2] - tau_window) / h
-                        if total < 2.0 * u_min * (1 + 1e-12) or total > 2.0 * u_max * (1 + 1e-12):
-                            continue
+                q_bottom = max(0, n - p - 2 - last_b)
+                for bi in range(n_back):
+                    # a + b = (tau_B[j] - tau_window) / h is monotone in q (non-decreasing for
+                    # u_sync < 0, non-increasing for u_sync > 0: the backward path's torque
+                    # cannot change faster than the u limits), so the q whose a + b can lie in
+                    # [2 u_min, 2 u_max] form one run, found by bisection.
+                    first, last = _q_run(n, p, x[2], u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max)
+                    for q in range(first, last + 1):
+                        j = n - p - q - 2
                         target[0] = bwd[bi, j, 0]
                         target[1] = bwd[bi, j, 1]
                         target[2] = bwd[bi, j, 2]
@@ -116,7 +154,7 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
                         if not ok:
                             continue
                         value = theta_end - target[0] + theta_finish
-                        combo = fi * 4 + si * 2 + bi
+                        combo = (fi * 2 + si) * n_back + bi
                         if value >= theta_finish - tol and value < hi[combo, 0] - tol:
                             _keep(hi, combo, value, fi, bi, p, q, u_sync, a, b)
                         if value <= theta_finish + tol and value > lo[combo, 0] + tol:
@@ -160,7 +198,7 @@ def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
 
 
 @njit(cache=True)
-def refine_patch(n, patch, fwd, fwd_u, finish, m_back, h, limits, theta0, dtheta, k_table, c_table):
+def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta0, dtheta, k_table, c_table):
     """Controls (n,) of a patch made exact under varying dynamics, and where it ends.
 
     The search held k and c at F_p over the window and took the backward path
@@ -182,7 +220,7 @@ def refine_patch(n, patch, fwd, fwd_u, finish, m_back, h, limits, theta0, dtheta
     k0, c0 = k_c_at(fwd[fi, p, 0], theta0, dtheta, k_table, c_table)
     for _ in range(8):
         end[0] = value
-        back, back_u = push_path(end, j, m_back, -1.0, h, limits, theta0, dtheta, k_table, c_table)
+        back, back_u = push_path(end, j, m_back, -1.0, h, limits, theta0, dtheta, k_table, c_table, landing)
         for _ in range(4):
             theta = fwd[fi, p, 0]
             omega = fwd[fi, p, 1]
@@ -244,14 +282,14 @@ def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
 
 def _paths(x0, finish, length, h, limits, table):
     theta0, dtheta, k_table, c_table = table
-    fwd = np.empty((2, length + 1, 3))
-    fwd_u = np.empty((2, length))
-    bwd = np.empty((2, length + 1, 3))
-    bwd_u = np.empty((2, length))
-    for i, (m, r) in enumerate(FORWARD_FRAMES):
-        fwd[i], fwd_u[i] = push_path(x0, length, m, r, h, limits, theta0, dtheta, k_table, c_table)
-    for i, (m, r) in enumerate(BACKWARD_FRAMES):
-        bwd[i], bwd_u[i] = push_path(finish, length, m, r, h, limits, theta0, dtheta, k_table, c_table)
+    fwd = np.empty((len(FORWARD_FRAMES), length + 1, 3))
+    fwd_u = np.empty((len(FORWARD_FRAMES), length))
+    bwd = np.empty((len(BACKWARD_FRAMES), length + 1, 3))
+    bwd_u = np.empty((len(BACKWARD_FRAMES), length))
+    for i, (m, r, landing) in enumerate(FORWARD_FRAMES):
+        fwd[i], fwd_u[i] = push_path(x0, length, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
+    for i, (m, r, landing) in enumerate(BACKWARD_FRAMES):
+        bwd[i], bwd_u[i] = push_path(finish, length, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     return fwd, fwd_u, bwd, bwd_u
 
 
@@ -374,9 +412,9 @@ def _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying):
     if varying:
         exact = []
         for count, patch in candidates:
-            m_back = BACKWARD_FRAMES[int(patch[2])][0]
+            m_back, _, landing = BACKWARD_FRAMES[int(patch[2])]
             refined = patch.copy()
-            ok, refined[0], u = refine_patch(count, refined, search.fwd, search.fwd_u, finish, m_back,
+            ok, refined[0], u = refine_patch(count, refined, search.fwd, search.fwd_u, finish, m_back, landing,
                                              h, limits, theta0, dtheta, k_table, c_table)
             if ok:
                 exact.append((count, refined))
@@ -393,10 +431,16 @@ def _closest_pair(candidates, theta_finish):
     """The candidates ending just above and just below the finish, of one kind where possible.
 
     Kind: the same forward path, sync sign and backward path (patch fields 1, 2, 5).
+    Between equals, paths that land on the velocity limit (thesis Eq. 3.12) are
+    preferred to those that touch it between samples: their cruise is flat.
     """
     def kind(candidate):
         patch = candidate[1]
         return (patch[1], patch[2], np.sign(patch[5]))
+
+    def lands(candidate):
+        patch = candidate[1]
+        return FORWARD_FRAMES[int(patch[1])][2] and BACKWARD_FRAMES[int(patch[2])][2]
 
     best = None
     for above in candidates:
@@ -405,7 +449,7 @@ def _closest_pair(candidates, theta_finish):
         for below in candidates:
             if below[1][0] > theta_finish:
                 continue
-            score = (kind(above) != kind(below), above[1][0] - below[1][0])
+            score = (kind(above) != kind(below), not (lands(above) and lands(below)), above[1][0] - below[1][0])
             if best is None or score < best[0]:
                 best = (score, above, below)
     return None if best is None else (best[1], best[2])

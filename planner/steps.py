@@ -73,13 +73,17 @@ def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
 
 
 @njit(cache=True)
-def velocity_peak(omega, tau, u, h, k, c, u_brake):
+def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
     """Highest velocity this step and the hardest braking to zero acceleration after it can reach.
 
-    u_brake < 0. The braking that follows is taken as full u_brake steps and one
-    last partial step landing exactly on zero acceleration at a sample (thesis
-    Eq. 3.12): its velocity gain is k h (n (s + r) + r) / 2 with s the
-    acceleration torque after this step, n the whole steps and r the rest.
+    u_brake < 0, tau_lo the lower torque limit. After this step the
+    acceleration torque s1 is braked with whole steps of u_brake, then either
+    (landing) one partial step lands exactly on zero acceleration at a sample,
+    thesis Eq. 3.12 (velocity gain k h (n (s1 + r) + r) / 2, n whole steps, r
+    the rest), or (not landing) the step in which it crosses zero brakes as
+    hard as tau_lo allows and omega peaks at the crossing, between samples,
+    after which the torque is brought back. Landing suits a long cruise at
+    the limit; crossing touches the limit later and brakes later.
     """
     s0 = tau + c
     s1 = s0 + u * h
@@ -90,52 +94,76 @@ def velocity_peak(omega, tau, u, h, k, c, u_brake):
         peak = max(peak, omega + k * s0 * s0 / (2.0 * -u))
     if s1 <= 0.0:
         return peak
-    n = math.floor(s1 / (-u_brake * h))
-    rest = s1 - n * (-u_brake * h)
-    return max(peak, omega1 + k * h * (n * (s1 + rest) + rest) / 2.0)
+    brake = -u_brake
+    n = math.floor(s1 / (brake * h))
+    rest = s1 - n * brake * h
+    if landing:
+        return max(peak, omega1 + k * h * (n * (s1 + rest) + rest) / 2.0)
+    gain = k * h * n * (s1 - n * brake * h / 2.0)
+    if rest > 0.0:
+        crossing = min(brake, (rest - c - tau_lo) / h)
+        gain += k * rest * rest / (2.0 * crossing)
+    return max(peak, omega1 + gain)
 
 
 @njit(cache=True)
-def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi):
+def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landing):
     """The largest u that keeps every limit, now and in the braking it commits to.
 
     Thesis 2.6: u_pmax is u_max until the torque or the velocity limit needs
     otherwise. The torque limit is met exactly at the sample (u = (tau_hi - tau)/h);
-    the velocity limit by the largest u whose braking still ends at or below
-    w_hi (found by bisection: the peak grows monotonically with u).
+    the velocity limit by the largest u whose braking (`velocity_peak`) still
+    peaks at or below w_hi; the peak grows monotonically with u.
     """
     top = min(u_hi, (tau_hi - tau) / h)
     bottom = max(u_lo, (tau_lo - tau) / h)
     if top < bottom:
         top = bottom
-    if velocity_peak(omega, tau, top, h, k, c, u_lo) <= w_hi:
+    if velocity_peak(omega, tau, top, h, k, c, u_lo, tau_lo, landing) <= w_hi:
         return top
-    if velocity_peak(omega, tau, bottom, h, k, c, u_lo) > w_hi:
+    if velocity_peak(omega, tau, bottom, h, k, c, u_lo, tau_lo, landing) > w_hi:
         return bottom
-    # While the acceleration torque s1 after this step stays positive the peak is
-    # omega + k h (s0 + (2n + 2) s1 - n (n + 1) U h) / 2 with n whole braking
-    # steps: linear in u for each n. Solve it for the n that is consistent.
-    brake = -u_lo * h
-    s0 = tau + c
-    lead = 2.0 * (w_hi - omega) / (k * h) - s0
-    guess = int(math.sqrt(max(0.0, 2.0 * -u_lo * (w_hi - omega) / k)) / brake)
-    for n in range(max(0, guess - 2), guess + 3):
-        s1 = max(0.0, (lead + n * (n + 1) * brake) / (2.0 * n + 2.0))
-        if math.floor(s1 / brake) == n:
-            u = (s1 - s0) / h
-            if bottom <= u <= top:
-                return u
+    u = _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing)
+    if bottom <= u <= top and velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
+        return u
     lo = bottom
     hi = top
     for _ in range(80):
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
             break
-        if velocity_peak(omega, tau, mid, h, k, c, u_lo) <= w_hi:
+        if velocity_peak(omega, tau, mid, h, k, c, u_lo, tau_lo, landing) <= w_hi:
             lo = mid
         else:
             hi = mid
     return lo
+
+
+@njit(cache=True)
+def _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing):
+    """The u whose braking peaks exactly at w_hi, in closed form where the regime allows (else nan)."""
+    brake = -u_lo * h
+    s0 = tau + c
+    if landing:
+        # the peak is omega + k h (s0 + (2n + 2) s1 - n (n + 1) U h) / 2: linear in u for each n
+        lead = 2.0 * (w_hi - omega) / (k * h) - s0
+        guess = int(math.sqrt(max(0.0, 2.0 * -u_lo * (w_hi - omega) / k)) / brake)
+        for n in range(max(0, guess - 2), guess + 3):
+            s1 = max(0.0, (lead + n * (n + 1) * brake) / (2.0 * n + 2.0))
+            if math.floor(s1 / brake) == n:
+                return (s1 - s0) / h
+        return math.nan
+    # crossing within one full step: omega + k h (s0 + s1) / 2 + k s1^2 / (2 |u_lo|) = w_hi
+    qa = k / (2.0 * -u_lo)
+    qb = k * h / 2.0
+    qc = omega + k * h * s0 / 2.0 - w_hi
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return math.nan
+    s1 = (-qb + math.sqrt(disc)) / (2.0 * qa)
+    if 0.0 <= s1 < brake and s1 - c - tau_lo >= brake:
+        return (s1 - s0) / h
+    return math.nan
 
 
 @njit(cache=True)
@@ -152,8 +180,10 @@ def frame_limits(limits, m, r):
 
 
 @njit(cache=True)
-def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table):
+def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing):
     """n steps of the push-up policy in frame (m, r) from x0, returned in real coordinates.
+
+    landing: how the velocity limit is approached (see `velocity_peak`).
 
     states[i] is the real state after i frame steps; controls[i] the real u of the
     step between states[i] and states[i+1] (for r = -1 that step runs backward:
@@ -171,7 +201,7 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table):
     states[0, 2] = x0[2]
     for i in range(n):
         k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
-        u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi)
+        u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
         theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
         states[i + 1, 0] = m * theta
         states[i + 1, 1] = su * omega
