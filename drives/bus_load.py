@@ -70,22 +70,23 @@ def stream_load(
     setpoints_per_frame: int = 2,
     drive_cycle_s: float = 4e-4,
     monitor_frames_per_axis: int = 2,
-    heartbeat_producers: int | None = None,
+    drives: int | None = None,
 ) -> BusLoad:
     """Worst-case load of the buffered CSP stream of drives/PROTOCOL.md.
 
-    Per axis one 8-byte setpoint frame per `setpoints_per_frame` drive cycles,
-    one SYNC per `sync_period_s`, `monitor_frames_per_axis` 8-byte TPDOs every
-    `monitor_every_syncs` SYNCs, and a 1-byte heartbeat from every drive and the
-    host every `heartbeat_period_s` (s).
+    Per streamed axis one 8-byte setpoint frame per `setpoints_per_frame` drive
+    cycles; one SYNC per `sync_period_s`; from every drive on the bus (`drives`,
+    default `axes`) `monitor_frames_per_axis` 8-byte TPDOs every
+    `monitor_every_syncs` SYNCs and a 1-byte heartbeat every `heartbeat_period_s`
+    (s), and the host's heartbeat.
     """
     setpoint_period_s = setpoints_per_frame * drive_cycle_s
-    producers = axes + 1 if heartbeat_producers is None else heartbeat_producers
+    drives = axes if drives is None else drives
     traffic = (
         TrafficClass("setpoints", axes, 8, setpoint_period_s),
         TrafficClass("SYNC", 1, 0, sync_period_s),
-        TrafficClass("monitoring", axes * monitor_frames_per_axis, 8, sync_period_s * monitor_every_syncs),
-        TrafficClass("heartbeats", producers, 1, heartbeat_period_s),
+        TrafficClass("monitoring", drives * monitor_frames_per_axis, 8, sync_period_s * monitor_every_syncs),
+        TrafficClass("heartbeats", drives + 1, 1, heartbeat_period_s),
     )
     return BusLoad(bitrate=bitrate, traffic=traffic)
 

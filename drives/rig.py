@@ -110,11 +110,11 @@ class Rig:
         self._heartbeat_task = self.network.send_periodic(0x700 + self.config.host_node_id, HEARTBEAT_OPERATIONAL, period)
 
     def bus_load(self, axes: int | None = None) -> BusLoad:
-        """Worst-case load of a stream to `axes` drives (default: all) with this configuration."""
+        """Worst-case load of a stream to `axes` of the drives (default: all) with this configuration."""
         c = self.config
         return stream_load(c.bus.bitrate, len(self.drives) if axes is None else axes, c.sync_period_s,
                            c.monitor_every_syncs, c.heartbeat_period_s, drive_cycle_s=DRIVE_CYCLE_S,
-                           heartbeat_producers=len(self.drives) + 1)
+                           drives=len(self.drives))
 
     def stream(self, trajectories, options=None):
         """Stream trajectories ({node_id: Trajectory} or a list in axis order); returns a `StreamResult`."""

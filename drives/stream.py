@@ -143,7 +143,7 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
     plans = _by_node(rig, trajectories)
     for node, trajectory in plans.items():
         check_trajectory(config.axis(node).name, trajectory, config.axis(node))
-    load = rig.bus_load()
+    load = rig.bus_load(axes=len(plans))
     warning = check_bus_load(load)
     options.log(load.summary())
     if warning:
@@ -256,17 +256,18 @@ class _Streamer:
                     network.send_message(0x400 + node, bytes([STREAM_RUN]))
                 start = sync.count + 1
             try:
-                self.started_at, wall = sync.sent_at(start, self.config.timeouts.monitor_s)
+                self.started_at, _ = sync.sent_at(start, self.config.timeouts.monitor_s)
             except TimeoutError as error:
                 raise DrivesError(f"the SYNC thread stopped: {error}") from None
+            every = self.config.monitor_every_syncs
+            locate = lambda bus_time: sync.report_sync_before(bus_time, every)  # noqa: E731
         else:
             for node in self.nodes:
                 network.send_message(0x400 + node, bytes([STREAM_RUN]))
             sync.send()
-            start, wall = sync.count, 0.0
+            start, locate = sync.count, None
         self.sync0 = start - 1          # stream SYNC s is SYNC number sync0 + s since Operational
-        every = self.config.monitor_every_syncs
-        self.monitor.start((-self.sync0) % every or every, accept_after=wall)
+        self.monitor.start(self.sync0, locate)
         self.last_topup = time.perf_counter()
 
     def _loop(self) -> None:
@@ -323,8 +324,10 @@ class _Streamer:
         k = bisect.bisect_left(self.sent_log, (self.sync0 + reports[0].sync, -1)) - 1
         sent_before = self.sent_log[k][1] if k >= 0 else 0
         taken = min(sent_before - r.buffer_level for r in reports)
+        if taken < self.confirmed_taken:
+            return   # the drives never un-take setpoints: a report placed at the wrong SYNC
         self.clock_offset = self._wall_cycles(sync_time) - taken
-        self.confirmed_taken = max(self.confirmed_taken, taken)
+        self.confirmed_taken = taken
 
     def _top_up(self) -> None:
         now = time.perf_counter()
@@ -365,14 +368,13 @@ class _Streamer:
                 raise self._silent_node()
 
     def _check_reports_coming(self) -> None:
-        every_s = self.config.monitor_every_syncs * self.config.sync_period_s
-        due = self.consumed * DRIVE_CYCLE_S / every_s
-        if due - self.monitor.sets_received > 1 + self.config.timeouts.monitor_s / every_s:
+        syncs = self.rig.sync.count - self.sync0
+        overdue = (syncs - self.monitor.last_sync) * self.config.sync_period_s
+        if overdue > self.config.timeouts.monitor_s + self.config.monitor_every_syncs * self.config.sync_period_s:
             raise self._silent_node()
 
     def _silent_node(self) -> NodeNotResponding:
-        counts = {n: len(self.monitor._pending[(n, 1)]) for n in self.nodes}
-        node = min(counts, key=counts.get)
+        node = self.monitor.missing_node()
         return NodeNotResponding(node, "with its TPDO reports", self.config.timeouts.monitor_s)
 
     def _take_reports(self, sets: list[list[Report]]) -> None:

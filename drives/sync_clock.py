@@ -138,9 +138,10 @@ class RealtimeSync(_SyncProducer):
                 skipped = int(late // self.period_s)
                 self.missed += skipped
                 k += skipped
+                wall = time.time()   # before sending: any answer to this SYNC is stamped later
                 self.network.send_message(SYNC_COB_ID, b"")
                 self.count += 1
-                self._sent_at.append((self.count, now, time.time()))
+                self._sent_at.append((self.count, now, wall))
                 if self._lateness is not None:
                     self._lateness.append(late)
                 if late - skipped * self.period_s > 0.5 * self.period_s:
@@ -164,6 +165,14 @@ class RealtimeSync(_SyncProducer):
             if time.monotonic() >= deadline:
                 raise TimeoutError(f"SYNC {count} was not sent within {timeout_s} s")
             time.sleep(self.period_s / 4)
+
+    def report_sync_before(self, bus_time: float, every: int) -> int | None:
+        """The latest SYNC number that is a multiple of `every` and went out before `bus_time` (time.time())."""
+        with self.lock:
+            for count, _, wall in reversed(self._sent_at):
+                if wall <= bus_time and count % every == 0:
+                    return count
+        return None
 
     def stop(self) -> None:
         self._stop.set()
