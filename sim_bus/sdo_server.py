@@ -62,26 +62,18 @@ class SdoServer:
             return [_abort(index, subindex, abort.code)]
 
     def _dispatch(self, data: bytes) -> list[bytes]:
-        command = data[0]
-        ccs = command >> 5
         if self._mode == "block_down" and self._seq is not None:
-            return self._block_download_segment(data)
-        if ccs == 4:                                     # abort from the client
-            self._clear()
-            return []
-        if ccs == 1:
-            return self._init_download(data)
-        if ccs == 0:
-            return self._download_segment(data)
-        if ccs == 2:
-            return self._init_upload(data)
-        if ccs == 3:
-            return self._upload_segment(data)
-        if ccs == 5:
-            return self._block_upload(data)
-        if ccs == 6:
-            return self._block_download(data)
-        raise SdoAbort(ABORT_INVALID_COMMAND_SPECIFIER)
+            return self._block_download_segment(data)   # inside a block, every frame is a segment
+        handler = {0: self._download_segment, 1: self._init_download, 2: self._init_upload,
+                   3: self._upload_segment, 4: self._client_abort, 5: self._block_upload,
+                   6: self._block_download}.get(data[0] >> 5)     # client command specifier
+        if handler is None:
+            raise SdoAbort(ABORT_INVALID_COMMAND_SPECIFIER)
+        return handler(data)
+
+    def _client_abort(self, data: bytes) -> list[bytes]:
+        self._clear()
+        return []
 
     def _start(self, data: bytes, mode: str) -> None:
         self._clear()
