@@ -105,10 +105,15 @@ def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max):
 
 
 @njit(cache=True)
-def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, c_table, tol):
+def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, limits,
+                 theta0, dtheta, k_table, c_table, tol):
     """Per combination, the patch of n samples ending closest to the finish from above (hi) and below (lo).
 
-    fwd, bwd: (paths, L + 1, 3) real states of the forward and backward paths.
+    fwd, bwd: (paths, L + 1, 3) real states of the forward and backward paths;
+    forward_set, backward_set: the indices of the paths to patch. stop: 0 looks
+    at every patch; +1 (-1) returns at the first patch ending at or beyond (at
+    or before) the finish, trying the latest switch first (the p the push
+    paths got furthest by).
     Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
     hi = np.empty((COMBINATIONS, PATCH_FIELDS))
@@ -124,8 +129,8 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
     x = np.empty(3)
     target = np.empty(3)
     n_back = bwd.shape[0]
-    for fi in range(fwd.shape[0]):
-        for p in range(min(n - 2, last_f) + 1):
+    for fi in forward_set:
+        for p in range(min(n - 2, last_f), -1, -1):
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
             x[2] = fwd[fi, p, 2]
@@ -139,7 +144,7 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
                     q_top = int((tau_max - x[2] - 2.0 * u_min * h) / (u_sync * h)) + 1
                 q_top = min(q_top, n - p - 2)
                 q_bottom = max(0, n - p - 2 - last_b)
-                for bi in range(n_back):
+                for bi in backward_set:
                     # a + b = (tau_B[j] - tau_window) / h is monotone in q (non-decreasing for
                     # u_sync < 0, non-increasing for u_sync > 0: the backward path's torque
                     # cannot change faster than the u limits), so the q whose a + b can lie in
@@ -157,8 +162,12 @@ def best_patches(n, fwd, bwd, theta_finish, h, limits, theta0, dtheta, k_table, 
                         combo = (fi * 2 + si) * n_back + bi
                         if value >= theta_finish - tol and value < hi[combo, 0] - tol:
                             _keep(hi, combo, value, fi, bi, p, q, u_sync, a, b)
+                            if stop > 0:
+                                return hi, lo
                         if value <= theta_finish + tol and value > lo[combo, 0] + tol:
                             _keep(lo, combo, value, fi, bi, p, q, u_sync, a, b)
+                            if stop < 0:
+                                return hi, lo
     return hi, lo
 
 
@@ -293,6 +302,14 @@ def _paths(x0, finish, length, h, limits, table):
     return fwd, fwd_u, bwd, bwd_u
 
 
+UP_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] > 0])
+DOWN_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] < 0])
+UP_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] < 0])   # mirrored and reversed
+DOWN_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] > 0])
+ALL_FORWARD = np.arange(len(FORWARD_FRAMES))
+ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
+
+
 class _Search:
     """The forward and backward paths, grown as the sample count under test grows."""
 
@@ -301,49 +318,112 @@ class _Search:
         self.tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
         self.length = 0
 
-    def patches(self, n):
+    def reserve(self, n):
+        """Compute the paths for n samples now (they are grown by doubling otherwise)."""
+        if n > self.length:
+            self.length = n - 1
+            self._grow(n)
+
+    def _grow(self, n):
         if n > self.length:
             self.length = max(2 * self.length, n, 64)
             self.fwd, self.fwd_u, self.bwd, self.bwd_u = _paths(
                 self.x0, self.finish, self.length, self.h, self.limits, self.table)
-        theta0, dtheta, k_table, c_table = self.table
-        return best_patches(n, self.fwd, self.bwd, self.finish[0], self.h, self.limits,
-                            theta0, dtheta, k_table, c_table, self.tol)
 
-    @staticmethod
-    def feasible(hi, lo):
-        return np.isfinite(hi[:, 0]).any() and np.isfinite(lo[:, 0]).any()
+    def _patches(self, n, forward_set, backward_set, stop):
+        self._grow(n)
+        theta0, dtheta, k_table, c_table = self.table
+        return best_patches(n, self.fwd, self.bwd, forward_set, backward_set, stop, self.finish[0], self.h,
+                            self.limits, theta0, dtheta, k_table, c_table, self.tol)
+
+    def patches(self, n):
+        """All patches of n samples: the best per combination from above and below the finish."""
+        return self._patches(n, ALL_FORWARD, ALL_BACKWARD, 0)
+
+    def feasible(self, n):
+        """(feasible, shortfall): whether some patch of n samples ends at or beyond the finish and
+        some at or before it, and if not, how far the nearest falls short (rad; inf if none).
+
+        The push-up paths bound from above what n samples can reach (thesis
+        Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so each
+        side needs only its own paths, and the first patch found will do.
+        """
+        above, below = self._patches(n, UP_FORWARD, UP_BACKWARD, 1)
+        if not np.isfinite(above[:, 0]).any():
+            return False, self.finish[0] - below[:, 0].max()
+        above, below = self._patches(n, DOWN_FORWARD, DOWN_BACKWARD, -1)
+        if not np.isfinite(below[:, 0]).any():
+            return False, above[:, 0].min() - self.finish[0]
+        return True, 0.0
+
+    def top_speed(self, n):
+        """The largest |omega| on the forward paths' first n samples (rad/s)."""
+        self._grow(n)
+        return float(np.max(np.abs(self.fwd[:, : n + 1, 1])))
 
 
 def first_intersection(x0, finish, h, limits, table, rest_finish):
-    """(n, hi, lo, search): the least sample count whose patches bracket the finish position."""
+    """(n, hi, lo, search): the least sample count whose patches bracket the finish position.
+
+    Rest finish: feasibility is monotone in n (one can wait at the finish), so
+    from a lower bound the search jumps by the shortfall over the top speed
+    (each extra sample adds at least that much distance) and bisects back.
+    Otherwise the counts are scanned upward from 2 (they may have gaps).
+    """
     search = _Search(x0, finish, h, limits, table)
     if rest_finish:
-        n = 2
-        while True:
-            hi, lo = search.patches(n)
-            if search.feasible(hi, lo):
-                break
-            if n > MAX_SAMPLES:
+        low = max(2, samples_lower_bound(x0, finish, h, limits, table))
+        search.reserve(int(1.25 * low) + 16)
+        feasible, shortfall = search.feasible(low)
+        if feasible:
+            return _found(low - 1 if low > 2 and search.feasible(low - 1)[0] else low, search)
+        high = low
+        while not feasible:
+            if high > MAX_SAMPLES:
                 return None
-            n *= 2
-        if n == 2:
-            return 2, hi, lo, search
-        low, high = n // 2, n          # infeasible at low, feasible at high
-        best = (high, hi, lo, search)
+            low = high
+            speed = search.top_speed(high)
+            jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
+            high = low + max(1, int(min(jump, high)) + 1)
+            feasible, shortfall = search.feasible(high)
         while high - low > 1:
             mid = (low + high) // 2
-            hi, lo = search.patches(mid)
-            if search.feasible(hi, lo):
-                high, best = mid, (mid, hi, lo, search)
+            if search.feasible(mid)[0]:
+                high = mid
             else:
                 low = mid
-        return best
+        return _found(high, search)
     for n in range(2, MAX_SAMPLES):
-        hi, lo = search.patches(n)
-        if search.feasible(hi, lo):
-            return n, hi, lo, search
+        if search.feasible(n)[0]:
+            return _found(n, search)
     return None
+
+
+def _found(n, search):
+    return (n, *search.patches(n), search)
+
+
+def samples_lower_bound(x0, finish, h, limits, table):
+    """Samples no rest-to-rest move of this distance can beat (continuous time, the larger limits).
+
+    Two bounds: the double integrator with the acceleration and velocity limits,
+    and the triple integrator with the jerk limit alone (distance J T^3 / 32).
+    """
+    theta0, dtheta, k_table, c_table = table
+    distance = abs(finish[0] - x0[0])
+    if distance == 0.0:
+        return 0
+    k = k_table.max()
+    c_low, c_high = c_table.min(), c_table.max()
+    accel = k * max(limits[3] + c_high, -(limits[2] + c_low))
+    speed = max(limits[5], -limits[4])
+    jerk = k * max(limits[1], -limits[0])
+    if distance >= speed * speed / accel:
+        time_accel = 2.0 * speed / accel + (distance - speed * speed / accel) / speed
+    else:
+        time_accel = 2.0 * np.sqrt(distance / accel)
+    time_jerk = (32.0 * distance / jerk) ** (1.0 / 3.0)
+    return int(max(time_accel, time_jerk) / h)
 
 
 def _single_step(x0, finish, h, limits, table):
@@ -431,28 +511,32 @@ def _closest_pair(candidates, theta_finish):
     """The candidates ending just above and just below the finish, of one kind where possible.
 
     Kind: the same forward path, sync sign and backward path (patch fields 1, 2, 5).
-    Between equals, paths that land on the velocity limit (thesis Eq. 3.12) are
-    preferred to those that touch it between samples: their cruise is flat.
+    Between kinds, paths that land on the velocity limit (thesis Eq. 3.12) are
+    preferred to those that touch it between samples (their cruise is flat),
+    then the smaller gap.
     """
-    def kind(candidate):
+    nearest_above, nearest_below = {}, {}
+    for candidate in candidates:
         patch = candidate[1]
-        return (patch[1], patch[2], np.sign(patch[5]))
+        kind = (patch[1], patch[2], np.sign(patch[5]))
+        if patch[0] >= theta_finish and (kind not in nearest_above or patch[0] < nearest_above[kind][1][0]):
+            nearest_above[kind] = candidate
+        if patch[0] <= theta_finish and (kind not in nearest_below or patch[0] > nearest_below[kind][1][0]):
+            nearest_below[kind] = candidate
+    if not nearest_above or not nearest_below:
+        return None
 
-    def lands(candidate):
-        patch = candidate[1]
-        return FORWARD_FRAMES[int(patch[1])][2] and BACKWARD_FRAMES[int(patch[2])][2]
+    def lands(kind):
+        return FORWARD_FRAMES[int(kind[0])][2] and BACKWARD_FRAMES[int(kind[1])][2]
 
-    best = None
-    for above in candidates:
-        if above[1][0] < theta_finish:
-            continue
-        for below in candidates:
-            if below[1][0] > theta_finish:
-                continue
-            score = (kind(above) != kind(below), not (lands(above) and lands(below)), above[1][0] - below[1][0])
-            if best is None or score < best[0]:
-                best = (score, above, below)
-    return None if best is None else (best[1], best[2])
+    pairs = [(not lands(kind), nearest_above[kind][1][0] - nearest_below[kind][1][0], kind)
+             for kind in nearest_above if kind in nearest_below]
+    if pairs:
+        kind = min(pairs)[2]
+        return nearest_above[kind], nearest_below[kind]
+    above = min(nearest_above.values(), key=lambda candidate: candidate[1][0])
+    below = max(nearest_below.values(), key=lambda candidate: candidate[1][0])
+    return above, below
 
 
 def _held_controls(n, candidate, search, refined):
