@@ -388,11 +388,16 @@ class _Streamer:
                 self.options.on_progress(min(1.0, reports[0].sync * 2 / max(1, self.cycles)))
 
     def _name_setpoint_loss(self) -> None:
-        """EMCY 0x8700 is underrun or SYNC loss: the drive's underrun count tells which."""
+        """EMCY 0x8700 is underrun or SYNC loss: the drive's count of empty cycles tells which.
+
+        An underrun fault takes missed_cycles_allowed empty cycles in a row; fewer in
+        all means the SYNCs stopped.
+        """
+        allowed = self.config.missed_cycles_allowed
         for node, (_, underruns) in self.counters.items():
             if self.stopped_by == f"node {node}: {EMCY_TEXT[0x8700]} (EMCY 0x8700)" and underruns is not None:
-                cause = f"setpoint underrun, {underruns} empty cycles" if underruns else "SYNC loss"
-                self.stopped_by = f"node {node}: {cause} (EMCY 0x8700)"
+                cause = "setpoint underrun" if underruns >= allowed else "SYNC loss"
+                self.stopped_by = f"node {node}: {cause}, {underruns} empty cycles (EMCY 0x8700)"
 
     def _fault_reason(self, node: int, statusword: int) -> str:
         """The EMCY that explains a fault bit, waiting a little for it (it may trail the TPDO)."""
