@@ -124,8 +124,7 @@ def run_get(args) -> int:
         return 0
     with open_rig(args, config, start=False) as rig:
         drive = rig.drive(args.node)
-        value = drive.read(parameter)
-        print(f"{parameter.name} = {value} {parameter.unit}".rstrip())
+        print(f"{parameter.name} = {parameter.format(drive.read(parameter))}")
     return 0
 
 
@@ -140,5 +139,5 @@ def run_set(args) -> int:
     with open_rig(args, config, start=False) as rig:
         drive = rig.drive(args.node)
         drive.write(parameter, value)
-        print(f"{parameter.name} = {drive.read(parameter)} {parameter.unit}".rstrip())
+        print(f"{parameter.name} = {parameter.format(drive.read(parameter))}")
     return 0
