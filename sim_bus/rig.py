@@ -31,6 +31,9 @@ from sim_bus.drive import SimDrive
 from sim_bus.errors import SimConfigError
 
 _WAKE = object()          # put into the bus' receive queue: run the queued calls now
+# Real time: cycles that start late run back to back until the clock is caught up (a drive's
+# clock does not skip); only this far behind does the simulation give up and skip ahead.
+CATCH_UP_LIMIT_S = 1.0
 log = logging.getLogger(__name__)
 
 
@@ -56,7 +59,7 @@ class SimRig:
             raise SimConfigError("node_ids", list(node_ids), f"must match the configuration's {list(self.config.node_ids)}")
         self.channel = channel
         self.lockstep = lockstep
-        self.overruns = 0            # real time: times the cycles fell 10 ms behind the clock and were skipped
+        self.overruns = 0            # real time: times the cycles fell CATCH_UP_LIMIT_S behind and skipped
         self.cycles_run = 0          # drive cycles of the whole rig so far
         self.max_late_s = 0.0        # real time: the most a cycle started after its due time
         self._bus: can.BusABC | None = None
@@ -118,7 +121,7 @@ class SimRig:
                     self._take(self._rx.get_nowait())
                 self._guarded(self._run_cycles, {node: 1 for node in self.drives})
                 next_cycle += pl.CYCLE_S
-                if now - next_cycle > 0.01:          # too far behind to catch up: skip, and say so
+                if now - next_cycle > CATCH_UP_LIMIT_S:   # a paused process: skip, and say so
                     self.overruns += 1
                     next_cycle = now
                 continue
