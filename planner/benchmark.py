@@ -43,6 +43,7 @@ DEFAULT_REPEATS = 5
 # (u 100 Nm/s, tau 0.5 Nm, w 2 rad/s: 106 vs ~1040 samples) and the large ones (2000, 10, 30: 119 vs ~1120).
 SCALING_MOVES = (((100.0, 0.5, 2.0), (0.05, 0.8)), ((2000.0, 10.0, 30.0), (1.0, 13.0)))
 PLANNERS = ("lock-to-first", "ruckig")
+SLOWEST_SHOWN = 3  # cases named under the table, for whoever optimises the planner
 
 
 @dataclass
@@ -211,6 +212,8 @@ def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeat
         "summary": [summary_row(group, planner, members) for group, members in groups.items() for planner in PLANNERS],
         "scaling": scaling_rows(repeats),
         "failures": [asdict(r) for r in results if r.error],
+        "slowest": [asdict(r) for r in sorted((r for r in results if r.plan_time_s is not None),
+                                              key=lambda r: r.plan_time_s, reverse=True)[:SLOWEST_SHOWN]],
     }
 
 
@@ -267,6 +270,8 @@ def format_report(report: dict) -> str:
                   "-" if r["time_ratio"] is None else f"{r['time_ratio'] / r['samples_ratio']:.2f}"]
                  for r in report["scaling"]]),
     ]
+    parts.append("slowest lock to first: " + ", ".join(
+        f"{r['id']} {_ms(r['plan_time_s'])} ms ({r['samples']} samples)" for r in report["slowest"]))
     for failure in report["failures"][:5]:
         parts.append(f"failed: {failure['id']}: {failure['error']}")
     if len(report["failures"]) > 5:

@@ -32,6 +32,7 @@ def test_bench_prints_the_table_then_one_json_object(bench_output):
         assert any(line.split()[:2] == [group, planner] for line in lines[:-1])
     assert report["settings"]["random_cases"] == 3 and report["settings"]["seed"] == 5
     assert report["settings"]["lp"] is False
+    assert len(report["slowest"]) == 3 and any(line.startswith("slowest lock to first: ") for line in lines)
 
 
 def test_the_thesis_rows_have_the_reference_sample_counts(bench_output):
