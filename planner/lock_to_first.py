@@ -372,11 +372,13 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
     """
     search = _Search(x0, finish, h, limits, table)
     if rest_finish:
-        low = max(2, samples_lower_bound(x0, finish, h, limits, table))
-        search.reserve(int(1.25 * low) + 16)
+        low = 2
+        if _at_rest(x0, table, limits):
+            low = max(2, samples_lower_bound(x0, finish, h, limits, table))
+            search.reserve(int(1.25 * low) + 16)
         feasible, shortfall = search.feasible(low)
         if feasible:
-            return _found(low - 1 if low > 2 and search.feasible(low - 1)[0] else low, search)
+            return _found(low, search)
         high = low
         while not feasible:
             if high > MAX_SAMPLES:
@@ -401,6 +403,13 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
 
 def _found(n, search):
     return (n, *search.patches(n), search)
+
+
+def _at_rest(x, table, limits):
+    """No velocity and no acceleration (within rounding of the torque range)."""
+    theta0, dtheta, k_table, c_table = table
+    _, c = k_c_at(x[0], theta0, dtheta, k_table, c_table)
+    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (limits[3] - limits[2])
 
 
 def samples_lower_bound(x0, finish, h, limits, table):
@@ -450,8 +459,7 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     one = _single_step(x0, finish, h, limits, table)
     if one is not None:
         return one, 0
-    k_f, c_f = k_c_at(finish[0], theta0, dtheta, k_table, c_table)
-    rest_finish = finish[1] == 0.0 and abs(finish[2] + c_f) <= 1e-9 * (limits[3] - limits[2])
+    rest_finish = _at_rest(finish, table, limits)
     found = first_intersection(x0, finish, h, limits, table, rest_finish)
     if found is None:
         return None

@@ -124,9 +124,8 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     if velocity_peak(omega, tau, bottom, h, k, c, u_lo, tau_lo, landing) > w_hi:
         return bottom
     u = _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing)
-    # the closed form is exact up to rounding: accept it within 1e-13 of the limit
-    if bottom <= u <= top and velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi + 1e-13 * abs(w_hi):
-        return min(u, top)
+    if bottom <= u <= top and velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
+        return u
     lo = bottom
     hi = top
     for _ in range(80):
