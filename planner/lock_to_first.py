@@ -75,33 +75,36 @@ def _sync_total(n, p, q, tau_start, u_sync, bwd, bi, h):
 
 
 @njit(cache=True)
-def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max):
-    """(first, last): the q in [q_bottom, q_top] whose a + b lies in [2 u_min, 2 u_max] (empty: last < first)."""
-    low = 2.0 * u_min * (1 + 1e-12)
-    high = 2.0 * u_max * (1 + 1e-12)
-    sign = 1.0 if u_sync < 0 else -1.0   # sign * total rises with q
+def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max, first, last):
+    """(first, last): the q in [q_bottom, q_top] whose a + b lies in [2 u_min, 2 u_max] (empty: last < first).
+
+    sign * (a + b) rises with q, so the run is found by walking from a guess
+    (the previous p's run, which moves by a sample or so as p steps).
+    """
+    sign = 1.0 if u_sync < 0 else -1.0
+    near = 2.0 * u_min * (1 + 1e-12) if sign > 0 else -2.0 * u_max * (1 + 1e-12)
+    far = 2.0 * u_max * (1 + 1e-12) if sign > 0 else -2.0 * u_min * (1 + 1e-12)
     if q_top < q_bottom:
         return 1, 0
-    # first q with sign * total >= the near end of the band
-    near = low if sign > 0 else -high
-    far = high if sign > 0 else -low
-    lo_q, hi_q = q_bottom, q_top + 1
-    while lo_q < hi_q:
-        mid = (lo_q + hi_q) // 2
-        if sign * _sync_total(n, p, mid, tau_start, u_sync, bwd, bi, h) >= near:
-            hi_q = mid
-        else:
-            lo_q = mid + 1
-    first = lo_q
-    # last q with sign * total <= the far end
-    lo_q, hi_q = first, q_top + 1
-    while lo_q < hi_q:
-        mid = (lo_q + hi_q) // 2
-        if sign * _sync_total(n, p, mid, tau_start, u_sync, bwd, bi, h) > far:
-            hi_q = mid
-        else:
-            lo_q = mid + 1
-    return first, lo_q - 1
+    # first: the least q with sign * total >= near
+    first = min(max(first, q_bottom), q_top + 1)
+    if first <= q_top and sign * _sync_total(n, p, first, tau_start, u_sync, bwd, bi, h) >= near:
+        while first > q_bottom and sign * _sync_total(n, p, first - 1, tau_start, u_sync, bwd, bi, h) >= near:
+            first -= 1
+    else:
+        while first <= q_top and sign * _sync_total(n, p, first, tau_start, u_sync, bwd, bi, h) < near:
+            first += 1
+    # last: the greatest q with sign * total <= far
+    if first > q_top:
+        return first, first - 1
+    last = min(max(last, first), q_top)
+    if sign * _sync_total(n, p, last, tau_start, u_sync, bwd, bi, h) <= far:
+        while last < q_top and sign * _sync_total(n, p, last + 1, tau_start, u_sync, bwd, bi, h) <= far:
+            last += 1
+    else:
+        while last >= first and sign * _sync_total(n, p, last, tau_start, u_sync, bwd, bi, h) > far:
+            last -= 1
+    return first, last
 
 
 @njit(cache=True)
@@ -129,6 +132,7 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     x = np.empty(3)
     target = np.empty(3)
     n_back = bwd.shape[0]
+    runs = np.zeros((2, n_back, 2), dtype=np.int64)   # the last p's q run, per sync sign and backward path
     for fi in forward_set:
         for p in range(min(n - 2, last_f), -1, -1):
             x[0] = fwd[fi, p, 0]
@@ -149,7 +153,10 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                     # u_sync < 0, non-increasing for u_sync > 0: the backward path's torque
                     # cannot change faster than the u limits), so the q whose a + b can lie in
                     # [2 u_min, 2 u_max] form one run, found by bisection.
-                    first, last = _q_run(n, p, x[2], u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max)
+                    first, last = _q_run(n, p, x[2], u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max,
+                                         runs[si, bi, 0], runs[si, bi, 1])
+                    runs[si, bi, 0] = first
+                    runs[si, bi, 1] = last
                     for q in range(first, last + 1):
                         j = n - p - q - 2
                         target[0] = bwd[bi, j, 0]
@@ -289,19 +296,6 @@ def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
     return u
 
 
-def _paths(x0, finish, length, h, limits, table):
-    theta0, dtheta, k_table, c_table = table
-    fwd = np.empty((len(FORWARD_FRAMES), length + 1, 3))
-    fwd_u = np.empty((len(FORWARD_FRAMES), length))
-    bwd = np.empty((len(BACKWARD_FRAMES), length + 1, 3))
-    bwd_u = np.empty((len(BACKWARD_FRAMES), length))
-    for i, (m, r, landing) in enumerate(FORWARD_FRAMES):
-        fwd[i], fwd_u[i] = push_path(x0, length, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
-    for i, (m, r, landing) in enumerate(BACKWARD_FRAMES):
-        bwd[i], bwd_u[i] = push_path(finish, length, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
-    return fwd, fwd_u, bwd, bwd_u
-
-
 UP_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] > 0])
 DOWN_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] < 0])
 UP_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] < 0])   # mirrored and reversed
@@ -310,99 +304,159 @@ ALL_FORWARD = np.arange(len(FORWARD_FRAMES))
 ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
 
 
+# Each side's push paths: (forward indices, backward indices).
+SIDES = {1: (UP_FORWARD, UP_BACKWARD), -1: (DOWN_FORWARD, DOWN_BACKWARD)}
+
+
 class _Search:
-    """The forward and backward paths, grown as the sample count under test grows."""
+    """The forward and backward paths, computed per side as needed and grown with the sample count.
+
+    The side of the finish (up when it lies ahead) is the one whose paths must
+    reach it; the other side's paths are computed only if the finish's own
+    paths cannot also end short of it.
+    """
 
     def __init__(self, x0, finish, h, limits, table):
         self.x0, self.finish, self.h, self.limits, self.table = x0, finish, h, limits, table
         self.tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
+        self.direction = 1 if finish[0] >= x0[0] else -1
         self.length = 0
+        self.done = set()
+        self.complete = {}      # (n, side) -> (hi, lo) of a scan that looked at every patch
 
     def reserve(self, n):
-        """Compute the paths for n samples now (they are grown by doubling otherwise)."""
+        """Size the paths for n samples now (they are grown by doubling otherwise)."""
         if n > self.length:
-            self.length = n - 1
-            self._grow(n)
+            self._allocate(n)
 
-    def _grow(self, n):
+    def _allocate(self, length):
+        self.length = length
+        self.done = set()
+        self.fwd = np.zeros((len(FORWARD_FRAMES), length + 1, 3))
+        self.fwd_u = np.zeros((len(FORWARD_FRAMES), length))
+        self.bwd = np.zeros((len(BACKWARD_FRAMES), length + 1, 3))
+        self.bwd_u = np.zeros((len(BACKWARD_FRAMES), length))
+
+    def _ensure(self, n, sides):
         if n > self.length:
-            self.length = max(2 * self.length, n, 64)
-            self.fwd, self.fwd_u, self.bwd, self.bwd_u = _paths(
-                self.x0, self.finish, self.length, self.h, self.limits, self.table)
-
-    def _patches(self, n, forward_set, backward_set, stop):
-        self._grow(n)
+            done = self.done
+            self._allocate(max(2 * self.length, n, 64))
+            sides = sides | done
         theta0, dtheta, k_table, c_table = self.table
-        return best_patches(n, self.fwd, self.bwd, forward_set, backward_set, stop, self.finish[0], self.h,
-                            self.limits, theta0, dtheta, k_table, c_table, self.tol)
+        for side in sides - self.done:
+            forward_set, backward_set = SIDES[side]
+            for i in forward_set:
+                m, r, landing = FORWARD_FRAMES[i]
+                self.fwd[i], self.fwd_u[i] = push_path(self.x0, self.length, m, r, self.h, self.limits,
+                                                       theta0, dtheta, k_table, c_table, landing)
+            for i in backward_set:
+                m, r, landing = BACKWARD_FRAMES[i]
+                self.bwd[i], self.bwd_u[i] = push_path(self.finish, self.length, m, r, self.h, self.limits,
+                                                       theta0, dtheta, k_table, c_table, landing)
+            self.done.add(side)
 
-    def patches(self, n):
-        """All patches of n samples: the best per combination from above and below the finish."""
-        return self._patches(n, ALL_FORWARD, ALL_BACKWARD, 0)
+    def _patches(self, n, side, stop):
+        if (n, side) in self.complete:
+            return self.complete[(n, side)]
+        forward_set, backward_set = SIDES[side] if side else (ALL_FORWARD, ALL_BACKWARD)
+        self._ensure(n, {side} if side else {1, -1})
+        theta0, dtheta, k_table, c_table = self.table
+        hi, lo = best_patches(n, self.fwd, self.bwd, forward_set, backward_set, stop, self.finish[0], self.h,
+                              self.limits, theta0, dtheta, k_table, c_table, self.tol)
+        # a scan that stops early is partial; one that found nothing to stop at looked at everything
+        if stop == 0 or not np.isfinite((hi if stop > 0 else lo)[:, 0]).any():
+            self.complete[(n, side)] = (hi, lo)
+        return hi, lo
 
-    def feasible(self, n):
-        """(feasible, shortfall): whether some patch of n samples ends at or beyond the finish and
-        some at or before it, and if not, how far the nearest falls short (rad; inf if none).
+    def patches(self, n, every_side=False):
+        """The best patches of n samples per combination, from above and below the finish:
+        of the finish's side, or of every side."""
+        return self._patches(n, 0 if every_side else self.direction, 0)
+
+    def reaches(self, n):
+        """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
+        beyond the finish (ahead) / at or before it (behind), and if not by how much it falls short.
 
         The push-up paths bound from above what n samples can reach (thesis
-        Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so each
-        side needs only its own paths, and the first patch found will do.
+        Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so only
+        the finish's side can reach it. The first patch found will do.
         """
-        above, below = self._patches(n, UP_FORWARD, UP_BACKWARD, 1)
-        if not np.isfinite(above[:, 0]).any():
-            return False, self.finish[0] - below[:, 0].max()
-        above, below = self._patches(n, DOWN_FORWARD, DOWN_BACKWARD, -1)
-        if not np.isfinite(below[:, 0]).any():
-            return False, above[:, 0].min() - self.finish[0]
-        return True, 0.0
+        d = self.direction
+        above, below = self._patches(n, d, d)
+        reached, short = (above, below) if d > 0 else (below, above)
+        if np.isfinite(reached[:, 0]).any():
+            return True, 0.0
+        return False, float(np.min(np.abs(short[:, 0] - self.finish[0])))
+
+    def falls_short(self, n, rest_finish):
+        """Some trajectory of n samples ends on the near side of the finish: a patch of either
+        side, or for a rest finish a patch of n - 1 samples held one sample at the finish."""
+        d = self.direction
+        for count in ((n - 1, n) if rest_finish else (n,)):
+            for side in (d, -d):
+                if count < 2 or (count == n - 1 and side != d):
+                    continue
+                above, below = self._patches(count, side, -d)
+                if np.isfinite((below if d > 0 else above)[:, 0]).any():
+                    return True
+        return False
+
+    def feasible(self, n, rest_finish):
+        """Some patch of n samples ends at or beyond the finish and some at or before it."""
+        return self.reaches(n)[0] and self.falls_short(n, rest_finish)
 
     def top_speed(self, n):
-        """The largest |omega| on the forward paths' first n samples (rad/s)."""
-        self._grow(n)
-        return float(np.max(np.abs(self.fwd[:, : n + 1, 1])))
+        """The largest |omega| on the finish side's forward paths' first n samples (rad/s)."""
+        self._ensure(n, {self.direction})
+        return float(np.max(np.abs(self.fwd[SIDES[self.direction][0], : n + 1, 1])))
 
 
 def first_intersection(x0, finish, h, limits, table, rest_finish):
-    """(n, hi, lo, search): the least sample count whose patches bracket the finish position.
+    """(n, search): the least sample count whose patches bracket the finish position.
 
-    Rest finish: feasibility is monotone in n (one can wait at the finish), so
-    from a lower bound the search jumps by the shortfall over the top speed
-    (each extra sample adds at least that much distance) and bisects back.
-    Otherwise the counts are scanned upward from 2 (they may have gaps).
+    Rest finish: whether the finish's side reaches the finish is monotone in n
+    (one can wait at the finish), so from a lower bound the search jumps by the
+    shortfall over the top speed (each extra sample adds at least that much
+    distance), bisects, and steps back. Otherwise the counts are scanned upward
+    from 2 (they may have gaps).
     """
     search = _Search(x0, finish, h, limits, table)
-    if rest_finish:
-        low = 2
-        if _at_rest(x0, table, limits):
-            low = max(2, samples_lower_bound(x0, finish, h, limits, table))
-            search.reserve(int(1.25 * low) + 16)
-        feasible, shortfall = search.feasible(low)
-        if feasible:
-            return _found(low, search)
-        high = low
-        while not feasible:
-            if high > MAX_SAMPLES:
-                return None
-            low = high
-            speed = search.top_speed(high)
-            jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
-            high = low + max(1, int(min(jump, high)) + 1)
-            feasible, shortfall = search.feasible(high)
-        while high - low > 1:
-            mid = (low + high) // 2
-            if search.feasible(mid)[0]:
-                high = mid
-            else:
-                low = mid
-        return _found(high, search)
-    for n in range(2, MAX_SAMPLES):
-        if search.feasible(n)[0]:
-            return _found(n, search)
-    return None
-
-
-def _found(n, search):
-    return (n, *search.patches(n), search)
+    if not rest_finish:
+        for n in range(2, MAX_SAMPLES):
+            if search.feasible(n, False):
+                return n, search
+        return None
+    low = 2
+    if _at_rest(x0, table, limits):
+        low = max(2, samples_lower_bound(x0, finish, h, limits, table))
+        search.reserve(int(1.25 * low) + 16)
+    reached, shortfall = search.reaches(low)
+    high = low
+    while not reached:
+        if high > MAX_SAMPLES:
+            return None
+        low = high
+        speed = search.top_speed(high)
+        jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
+        high = low + max(1, int(min(jump, high)) + 1)
+        reached, shortfall = search.reaches(high)
+    # not reached at low (unless high == low), reached at high. The jump usually lands on the
+    # answer, so look one sample back first; else bisect to a short interval and step back.
+    if high - 1 > low and not search.reaches(high - 1)[0]:
+        low = high - 1
+    while high - low > 4:
+        mid = (low + high) // 2
+        if search.reaches(mid)[0]:
+            high = mid
+        else:
+            low = mid
+    while high - 1 > low and search.reaches(high - 1)[0]:
+        high -= 1
+    while not search.falls_short(high, True):
+        high += 1
+        if high > MAX_SAMPLES:
+            return None
+    return high, search
 
 
 def _at_rest(x, table, limits):
@@ -463,13 +517,12 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     found = first_intersection(x0, finish, h, limits, table, rest_finish)
     if found is None:
         return None
-    n, hi, lo, search = found
-    bracket = _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying)
+    n, search = found
+    bracket = _bracket(n, search, finish, h, limits, table, rest_finish, varying)
     # With varying dynamics the search's held parameters can misjudge N by a sample or two.
     while bracket is None and varying and n < found[0] + 20:
         n += 1
-        hi, lo = search.patches(n)
-        bracket = _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying)
+        bracket = _bracket(n, search, finish, h, limits, table, rest_finish, varying)
     if bracket is None:
         return None
     above, below, controls = bracket
@@ -483,7 +536,7 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     return u, int((above if weight >= 0.5 else below)[1][3])
 
 
-def _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying):
+def _bracket(n, search, finish, h, limits, table, rest_finish, varying, every_side=False):
     """(above, below, refined controls): two candidates of n samples whose ends bracket the finish.
 
     Candidates are the patches of n samples and, for a rest finish, those of
@@ -492,9 +545,9 @@ def _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying):
     exact by `refine_patch` count. None when no two bracket the finish.
     """
     theta0, dtheta, k_table, c_table = table
-    candidates = [(n, patch) for patch in np.concatenate([hi, lo])]
+    candidates = [(n, patch) for patch in np.concatenate(search.patches(n, every_side))]
     if rest_finish and n > 2:
-        candidates += [(n - 1, patch) for patch in np.concatenate(search.patches(n - 1))]
+        candidates += [(n - 1, patch) for patch in np.concatenate(search.patches(n - 1, every_side))]
     candidates = [(count, patch) for count, patch in candidates if np.isfinite(patch[0])]
     controls = {}
     if varying:
@@ -512,7 +565,9 @@ def _bracket(n, hi, lo, search, finish, h, limits, table, rest_finish, varying):
         if _closest_pair(exact, finish[0]) is not None:
             candidates = exact
     pair = _closest_pair(candidates, finish[0])
-    return None if pair is None else (*pair, controls)
+    if pair is None:
+        return None if every_side else _bracket(n, search, finish, h, limits, table, rest_finish, varying, True)
+    return (*pair, controls)
 
 
 def _closest_pair(candidates, theta_finish):
