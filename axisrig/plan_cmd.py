@@ -8,9 +8,10 @@ import numpy as np
 
 from axisrig.errors import UserError
 from planner import AxisModel, Limits, PlannerInputError, State, plan
+from planner.approaches import APPROACHES, THESIS_SAMPLE_AHEAD_H, THESIS_TIME_CONSTANTS_H, run_approach
+from planner.control_signal import THESIS_TEST_VALUES
 from planner.model_file import load_model
 
-APPROACHES = ["lock-to-first"]
 # The thesis' first cases (4.6): u 100 Nm/s, tau 0.5 Nm, omega 2 rad/s, I 0.1 kg m^2, G 33, h 0.4 ms.
 DEFAULT_LIMITS = {"u_max": 100.0, "tau_max": 0.5, "w_max": 2.0}
 DEFAULT_AXIS = {"inertia": 0.1, "gear": 33.0, "tau_ext": 0.0, "h": 4e-4}
@@ -31,7 +32,17 @@ def register(subparsers) -> None:
     parser.add_argument("--tau-ext", type=float, help="external torque at the motor (Nm); default 0")
     parser.add_argument("--h", type=float, help="sample time (s); default 0.0004")
     parser.add_argument("--model", metavar="FILE", help="axis-model YAML (inertia, gear, tau_ext, h, limits)")
-    parser.add_argument("--approach", choices=APPROACHES, default="lock-to-first")
+    parser.add_argument("--approach", choices=APPROACHES, default="lock-to-first",
+                        help="lock-to-first (thesis 3.7) or a closed-loop approach of thesis 3.4-3.6")
+    parser.add_argument("--t-sample-ahead", type=float, metavar="SAMPLES",
+                        help=f"temporal-interpolation: t_sample_ahead in samples h; default {THESIS_SAMPLE_AHEAD_H}")
+    parser.add_argument("--time-constants", metavar="L1,L2,L3",
+                        help="state-feedback: the three pole time constants in samples h; default "
+                             + ",".join(f"{c:g}" for c in THESIS_TIME_CONSTANTS_H))
+    parser.add_argument("--test-values", type=int, metavar="N",
+                        help=f"control-signal-1/-2: test values from u_min to u_max; default {THESIS_TEST_VALUES}")
+    parser.add_argument("--max-samples", type=int, metavar="N",
+                        help="closed-loop approaches: the sample bound; default 10 x lock to first's + 50")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--csv", metavar="FILE", help="write the samples (t, theta, omega, tau, u)")
     parser.add_argument("--plot", metavar="FILE.png", help="draw u, tau, omega, theta with ruckig overlaid")
@@ -41,9 +52,13 @@ def register(subparsers) -> None:
 def run(args) -> int:
     model, limits = _model_and_limits(args)
     if args.batch:
+        if args.approach != "lock-to-first":
+            raise UserError(f"--batch plans with lock-to-first only, not {args.approach}")
         return _run_batch(args, model, limits)
     start, finish = _states(args, model)
     _warm_up()
+    if args.approach != "lock-to-first":
+        return _run_closed_loop(args, start, finish, limits, model)
     began = time.perf_counter()
     trajectory = plan(start, finish, limits, model)
     plan_time = time.perf_counter() - began
@@ -76,6 +91,53 @@ def summary(approach: str, trajectory, finish: State, limits: Limits, plan_time_
         "patch_index": trajectory.patch_index,
         "plan_time_s": plan_time_s,
     }
+
+
+def _run_closed_loop(args, start: State, finish: State, limits: Limits, model: AxisModel) -> int:
+    """One closed-loop approach: the lock-to-first fields plus settled_s and reached."""
+    began = time.perf_counter()
+    result = run_approach(args.approach, start, finish, limits, model, **approach_parameters(args, model.h))
+    fields = approach_summary(result, finish, limits, time.perf_counter() - began)
+    if args.csv:
+        result.trajectory.write_csv(args.csv)
+    if args.plot:
+        from planner.plots import four_panels
+
+        reference = plan(start, finish, limits, model)
+        four_panels(args.plot, result.trajectory, f"{args.approach}: {start.theta:g} -> {finish.theta:g} rad",
+                    reference, "time-optimal (lock to first)", args.approach)
+    if args.json:
+        print(json.dumps(fields))
+    else:
+        settled = "not reached" if not result.reached else f"settled after {fields['settled_s'] * 1e3:.1f} ms"
+        print(f"{args.approach}: {settled} ({fields['samples']} samples), feasible: {fields['feasible']}")
+    return 0
+
+
+def approach_parameters(args, h: float) -> dict:
+    """The approach options of the command line (in samples h) as run_approach's arguments (in s)."""
+    parameters = {}
+    if args.t_sample_ahead is not None:
+        parameters["t_sample_ahead_s"] = args.t_sample_ahead * h
+    if args.time_constants is not None:
+        parts = args.time_constants.split(",")
+        try:
+            parameters["time_constants_s"] = [float(part) * h for part in parts]
+        except ValueError:
+            raise PlannerInputError("--time-constants", args.time_constants,
+                                    "must be three numbers L1,L2,L3 (samples h)") from None
+    if args.test_values is not None:
+        parameters["test_values"] = args.test_values
+    if args.max_samples is not None:
+        parameters["max_samples"] = args.max_samples
+    return parameters
+
+
+def approach_summary(result, finish: State, limits: Limits, plan_time_s: float) -> dict:
+    """`summary` of the approach's trajectory, plus settled_s (None when not reached), reached, parameters."""
+    fields = summary(result.approach, result.trajectory, finish, limits, plan_time_s)
+    fields.update(settled_s=result.settled_s, reached=result.reached, parameters=result.parameters)
+    return fields
 
 
 def _model_and_limits(args) -> tuple[AxisModel, Limits]:

@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from planner.trajectory import Trajectory, write_whole  # noqa: E402
 
 
-def four_panels(path: str, trajectory: Trajectory, title: str, reference=None, reference_label: str = "ruckig") -> None:
+def four_panels(path: str, trajectory: Trajectory, title: str, reference=None, reference_label: str = "ruckig",
+                trajectory_label: str = "lock to first") -> None:
     """Write a PNG: u (Nm/s), tau (Nm), omega (rad/s), theta (rad) against t (s).
 
     reference: anything with arrays t, u, tau, omega, theta (e.g. a ruckig
@@ -22,9 +23,9 @@ def four_panels(path: str, trajectory: Trajectory, title: str, reference=None, r
     for axis, (name, label) in zip(axes.flat, panels):
         values = getattr(trajectory, name)
         if name == "u":
-            axis.step(trajectory.t, values, where="post", label="lock to first")
+            axis.step(trajectory.t, values, where="post", label=trajectory_label)
         else:
-            axis.plot(trajectory.t, values, label="lock to first")
+            axis.plot(trajectory.t, values, label=trajectory_label)
         if reference is not None:
             axis.plot(reference.t, getattr(reference, name), ".", markersize=3, label=reference_label)
         axis.set_ylabel(label)

@@ -1,0 +1,45 @@
+"""The thesis' four patching approaches by name, with their parameters (thesis 3.4-3.7).
+
+`run_approach(name, start, finish, limits, model, ...)` returns an
+`ApproachResult` for every approach; lock to first (`plan`) reaches the
+finish at its last sample by construction, the three closed-loop approaches
+settle or report reached = False within max_samples (default: a multiple of
+lock to first's sample count, `closed_loop.default_bound`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from planner.closed_loop import ApproachResult, default_bound, validate_bound
+from planner.control_signal import THESIS_TEST_VALUES, control_signal
+from planner.errors import PlannerInputError
+from planner.model import AxisModel, Limits, State
+from planner.plan import plan
+from planner.state_feedback import state_feedback
+from planner.temporal_interpolation import temporal_interpolation
+
+APPROACHES = ["lock-to-first", "temporal-interpolation", "state-feedback", "control-signal-1", "control-signal-2"]
+# The thesis' parameters, in samples h (3.4, 4.7, 4.8).
+THESIS_SAMPLE_AHEAD_H = 1.9
+THESIS_TIME_CONSTANTS_H = (10.0, 5.0, 10.0 / 3.0)
+
+
+def run_approach(name: str, start: State, finish: State, limits: Limits, model: AxisModel,
+                 t_sample_ahead_s: float | None = None, time_constants_s=None,
+                 test_values: int = THESIS_TEST_VALUES, max_samples: int | None = None) -> ApproachResult:
+    """One approach from start to finish; parameters default to the thesis' (in seconds for h = model.h)."""
+    if name not in APPROACHES:
+        raise PlannerInputError("approach", name, f"must be one of {', '.join(APPROACHES)}")
+    reference = plan(start, finish, limits, model)
+    if name == "lock-to-first":
+        return ApproachResult(name, {}, reference, True, reference.samples,
+                              np.arange(reference.samples) >= reference.patch_index)
+    bound = default_bound(reference.samples) if max_samples is None else validate_bound(max_samples)
+    h = float(model.h)
+    if name == "temporal-interpolation":
+        ahead = THESIS_SAMPLE_AHEAD_H * h if t_sample_ahead_s is None else t_sample_ahead_s
+        return temporal_interpolation(start, finish, limits, model, ahead, bound)
+    if name == "state-feedback":
+        constants = [c * h for c in THESIS_TIME_CONSTANTS_H] if time_constants_s is None else time_constants_s
+        return state_feedback(start, finish, limits, model, constants, bound)
+    return control_signal(start, finish, limits, model, int(name[-1]), test_values, bound)
