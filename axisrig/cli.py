@@ -21,6 +21,7 @@ SUBCOMMAND_MODULES = [
     "axisrig.stream_cmd",
     "axisrig.bench_cmd",
     "axisrig.sim_cmd",
+    "axisrig.reproduce_cmd",
 ]
 
 

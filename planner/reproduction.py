@@ -1,0 +1,262 @@
+"""The thesis' comparison of its four approaches (4.6-4.10), regenerated from the project's planner.
+
+`FIGURES` lists every case of Figs. 4.9-4.33 with its own limits and
+parameters and the thesis' reported settling time and percentage over the
+time-optimal (Reflexxes) solution. `reproduce(folder)` runs each one, writes a
+four-panel PNG per figure (the time-optimal lock-to-first trajectory overlaid)
+and `report.md` with the table and the notes on every row whose percentage
+differs from the thesis' by more than a factor of two.
+
+Thesis settling times are "the controller is inactive after t" minus the step
+time 0.01 s. Percentages not printed in the thesis are derived from its
+times against its time-optimal 4.8 / 32.8 / 42.4 ms and marked "(from times)".
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+from planner.approaches import run_approach
+from planner.closed_loop import ApproachResult
+from planner.model import AxisModel, Limits, State
+from planner.plan import plan
+from planner.plots import four_panels
+from planner.trajectory import write_whole
+
+H = 4e-4
+THESIS_AXIS = AxisModel(inertia=0.1, gear=33.0, tau_ext=0.0, h=H)
+SMALL = Limits.symmetric(u_max=100.0, tau_max=0.5, w_max=2.0)
+SMALL_STIFF = Limits.symmetric(u_max=100.0, tau_max=1.0, w_max=2.0)   # Figs. 4.12-4.14: tau_max 1 Nm
+LARGE = Limits.symmetric(u_max=2000.0, tau_max=10.0, w_max=30.0)
+# The project's figure and the thesis' count as agreeing within this factor.
+AGREEMENT_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One thesis figure: its case, approach, parameters and reported result.
+
+    thesis_ms: reported settling time (None: not reported); thesis_percent:
+    reported % over the time-optimal (None: none to compare); derived: the
+    percentage comes from the thesis' times, not its text.
+    """
+
+    figure: str
+    step_rad: float
+    limits: Limits
+    approach: str
+    parameters: dict = field(default_factory=dict)
+    thesis_ms: float | None = None
+    thesis_percent: float | None = None
+    derived: bool = False
+    thesis_text: str = ""
+
+    @property
+    def limits_text(self) -> str:
+        lim = self.limits
+        return f"u {lim.u_max:g}, tau {lim.tau_max:g}, w {lim.w_max:g}"
+
+    @property
+    def parameters_text(self) -> str:
+        if "t_sample_ahead_s" in self.parameters:
+            return f"t_sample_ahead = {self.parameters['t_sample_ahead_s'] / H:g}h"
+        if "time_constants_s" in self.parameters:
+            return "lambda = [" + ", ".join(f"{c / H:.3g}h" for c in self.parameters["time_constants_s"]) + "]"
+        if self.approach.startswith("control-signal"):
+            return "21 test values"
+        return ""
+
+
+def _ahead(samples: float) -> dict:
+    return {"t_sample_ahead_s": samples * H}
+
+
+def _poles(*samples: float) -> dict:
+    return {"time_constants_s": [s * H for s in samples]}
+
+
+FIGURES = [
+    Figure("4.9/4.27", 0.0001, SMALL, "lock-to-first", thesis_ms=4.8, thesis_percent=0.0),
+    Figure("4.10/4.29", 0.03, SMALL, "lock-to-first", thesis_ms=32.8, thesis_percent=0.0),
+    Figure("4.11/4.31", 0.05, SMALL, "lock-to-first", thesis_ms=42.4, thesis_percent=0.0),
+    Figure("4.33", 1.0, LARGE, "lock-to-first", thesis_text="feasible (no time printed; ruckig 47.42 ms)"),
+    Figure("4.12", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(0.0), 30.8, 541.7, True),
+    Figure("4.13", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(2.0), 11.2, 133.3, True),
+    Figure("4.14", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(1.9), 5.2, 8.3),
+    Figure("4.15", 0.03, SMALL, "temporal-interpolation", _ahead(1.9), 38.8, 18.3),
+    Figure("4.16", 0.05, SMALL, "temporal-interpolation", _ahead(1.9), 64.4, 51.9, thesis_text="> +50 %"),
+    Figure("4.17", 0.0001, SMALL, "state-feedback", _poles(3.0, 1.5, 1.0), 10.0, 108.0),
+    Figure("4.18", 0.0001, SMALL, "state-feedback", _poles(10.0, 5.0, 10.0 / 3.0), 6.8, 42.0),
+    Figure("4.19", 0.00002, SMALL, "state-feedback", _poles(3.0, 1.5, 1.0), 5.6),
+    Figure("4.20", 0.00002, SMALL, "state-feedback", _poles(10.0, 5.0, 10.0 / 3.0), 6.0),
+    Figure("4.21", 0.0001, SMALL, "control-signal-1", thesis_ms=7.6, thesis_percent=58.0),
+    Figure("4.22", 0.03, SMALL, "control-signal-1", thesis_ms=36.8, thesis_percent=12.0),
+    Figure("4.23", 0.05, SMALL, "control-signal-1", thesis_ms=52.8, thesis_percent=24.0),
+    Figure("4.24", 0.0001, SMALL, "control-signal-2", thesis_ms=5.6, thesis_percent=17.0),
+    Figure("4.25", 0.03, SMALL, "control-signal-2", thesis_ms=35.6, thesis_percent=8.5),
+    Figure("4.26", 0.05, SMALL, "control-signal-2", thesis_ms=45.6, thesis_percent=7.5),
+]
+
+# What we found when the project's figure and the thesis' disagree, per approach (report.md).
+WHY = {
+    "temporal-interpolation": (
+        "The reference the deadbeat controller chases is re-derived every sample from the state the "
+        "previous reference produced, so every approximation (linear interpolation between samples, "
+        "between the two braking candidates, the fixed t_sample_ahead) feeds back; the thesis says "
+        "itself (4.7) that t_sample_ahead only compensates in some cases and that the error "
+        "accumulates. The settling time is therefore very sensitive to details the thesis does not "
+        "print: its braking function's one-sided torque synchronisation and its velocity-limit test "
+        "(which let the velocity overshoot by a few percent), where ours are exact and two-sided. "
+        "With t_sample_ahead = 0 the loop is still oscillating at the sample bound."),
+    "state-feedback": (
+        "The backward state the feedback compares against is the braking path's state with the "
+        "current velocity and torque (thesis 3.3, 3.5), so the error x_back - x has only a position "
+        "component and the feedback cannot damp velocity or torque. With the slow time constants the "
+        "loop settles into an equilibrium where the braking path's own control (u_sync, 90 % of "
+        "u_max) balances the position feedback, and the axis creeps towards the finish at about "
+        "1 mrad/s (7e-4 of the step per sample) until the sample bound; with the fast ones it saturates and rings before the "
+        "deadbeat check takes over. The thesis' exact definition of x_back, u_back and t_sync "
+        "differs in details it does not print, to which this loop is very sensitive."),
+    "control-signal-1": (
+        "A one-sample test sequence reacts to the braking path's linear-interpolation errors with "
+        "the full u range in the next sample, so the end oscillates (thesis 4.9: 'oscillations at "
+        "the end'); how long depends on the braking function's details. Ours synchronises the "
+        "torque with u_min or u_max, whichever carries it to the braking path in forward time (the "
+        "thesis' only with u_sync of Eq. 2.73, under which the type-1 loop ran away on every case "
+        "here), and never lets the velocity pass its limit."),
+    "control-signal-2": (
+        "As for type 1, the closed loop's end phase depends on the braking function's approximations; "
+        "the two-sample test (v, then 0) damps it, so the type-2 figures are the closest to the thesis'."),
+}
+
+
+@dataclass(frozen=True)
+class Row:
+    figure: Figure
+    reference_samples: int
+    result: ApproachResult
+
+    @property
+    def settled_ms(self) -> float | None:
+        return None if self.result.settled_s is None else self.result.settled_s * 1e3
+
+    @property
+    def percent(self) -> float | None:
+        if self.result.settled_samples is None:
+            return None
+        return 100.0 * (self.result.settled_samples - self.reference_samples) / self.reference_samples
+
+    @property
+    def feasible(self) -> bool:
+        return self.result.trajectory.check(self.figure.limits).feasible()
+
+    @property
+    def disagrees(self) -> bool:
+        """Not reached where the thesis settled, or the excess over the optimum off by more than AGREEMENT_FACTOR.
+
+        Without a thesis percentage the settling times are compared; lock to
+        first (thesis: 0 %) must be exactly optimal.
+        """
+        f = self.figure
+        if not self.result.reached:
+            return True
+        if f.thesis_ms is None:
+            return False
+        if f.thesis_percent == 0.0:
+            return self.percent != 0.0
+        if f.thesis_percent is None:
+            ratio = self.settled_ms / f.thesis_ms
+        else:
+            ratio = self.percent / f.thesis_percent
+        return not (1.0 / AGREEMENT_FACTOR <= ratio <= AGREEMENT_FACTOR)
+
+
+def run_figure(figure: Figure) -> Row:
+    start, finish = State(0.0), State(figure.step_rad)
+    reference = plan(start, finish, figure.limits, THESIS_AXIS)
+    result = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, **figure.parameters)
+    return Row(figure, reference.samples, result)
+
+
+def plot_name(figure: Figure) -> str:
+    return f"fig-{figure.figure.replace('/', '-')}-{figure.approach}-{figure.step_rad:g}rad.png"
+
+
+def plot_row(folder: str, row: Row) -> str:
+    """The row's four panels with the time-optimal trajectory overlaid; returns the file name."""
+    f = row.figure
+    start, finish = State(0.0), State(f.step_rad)
+    reference = plan(start, finish, f.limits, THESIS_AXIS)
+    if f.approach == "lock-to-first":
+        from planner.ruckig_reference import ruckig_profile
+
+        k, c = THESIS_AXIS.k_and_c(0.0)
+        overlay = ruckig_profile((0.0, 0.0, 0.0), (f.step_rad, 0.0, 0.0),
+                                 {n: getattr(f.limits, n) for n in ("u_max", "u_min", "tau_max", "tau_min",
+                                                                     "w_max", "w_min")}, k, c, H)
+        label = "ruckig (Reflexxes' successor)"
+    else:
+        overlay, label = reference, "time-optimal (lock to first)"
+    settled = "not reached" if row.settled_ms is None else f"settled {row.settled_ms:.1f} ms"
+    title = (f"Fig. {f.figure}: {f.approach} {f.parameters_text}, 0 -> {f.step_rad:g} rad, "
+             f"{f.limits_text}; {settled}")
+    name = plot_name(f)
+    four_panels(os.path.join(folder, name), row.result.trajectory, title, overlay, label, f.approach)
+    return name
+
+
+def _number(value: float | None, digits: str = ".1f", unit: str = "") -> str:
+    return "not reached" if value is None else f"{value:{digits}}{unit}"
+
+
+def thesis_figure_text(f: Figure) -> str:
+    if f.thesis_text and f.thesis_ms is None:
+        return f.thesis_text
+    text = f"{f.thesis_ms:.1f} ms"
+    if f.thesis_percent is not None:
+        shown = f.thesis_text or f"{f.thesis_percent:+.1f} %"
+        text += f", {shown}" + (" (from times)" if f.derived else "")
+    return text
+
+
+def report_markdown(rows: list[Row], plots: list[str]) -> str:
+    lines = [
+        "# Reproduction of thesis 4.6-4.10: the four patching approaches",
+        "",
+        "Axis: I = 0.1 kg m^2, G = 33, tau_ext = 0, h = 0.4 ms, rest to rest from 0 (thesis 3.2). "
+        "Limits symmetric, in Nm/s, Nm, rad/s. Settling time: the first sample from which the state stays "
+        "at the finish (|theta - theta_f| <= 1e-9 rad, omega and tau within 1e-7 of their limit ranges); "
+        "% over the time-optimal: against lock to first's sample count, which equals the time-optimal LP "
+        "optimum on these cases. Feasible: every sample, every control and omega between samples within "
+        "the limits (the closed-loop approaches simulate through the limited forward model). "
+        "'not reached': not at the finish within the sample bound (10 x the optimum + 50 samples).",
+        "",
+        "| figure | case | approach | parameters | settling (ms) | % over time-optimal | feasible | thesis | agrees |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        f = row.figure
+        agrees = "no, see below" if row.disagrees else "yes"
+        lines.append(
+            f"| {f.figure} | 0 -> {f.step_rad:g} rad ({f.limits_text}) | {f.approach} | {f.parameters_text} | "
+            f"{_number(row.settled_ms)} | {_number(row.percent, '+.1f', ' %')} | "
+            f"{'yes' if row.feasible else 'NO'} | {thesis_figure_text(f)} | {agrees} |")
+    lines += ["", "## Where the project's figure differs from the thesis' by more than a factor of two", ""]
+    flagged = [row for row in rows if row.disagrees]
+    if not flagged:
+        lines.append("None.")
+    for approach in dict.fromkeys(row.figure.approach for row in flagged):
+        figures = ", ".join(row.figure.figure for row in flagged if row.figure.approach == approach)
+        lines += [f"- **{approach}** (Figs. {figures}): {WHY.get(approach, 'not explained')}", ""]
+    lines += ["## Plots", ""] + [f"- [{name}]({name})" for name in plots] + [""]
+    return "\n".join(lines)
+
+
+def reproduce(folder: str, figures: list[Figure] = FIGURES) -> list[Row]:
+    """Run every figure, write its PNG and report.md into folder; returns the rows."""
+    os.makedirs(folder, exist_ok=True)
+    rows = [run_figure(figure) for figure in figures]
+    plots = [plot_row(folder, row) for row in rows]
+    text = report_markdown(rows, plots)
+    write_whole(os.path.join(folder, "report.md"), lambda f: f.write(text))
+    return rows
