@@ -161,21 +161,25 @@ def summary_row(group: str, planner: str, results: list[CaseResult]) -> dict:
 
 
 def scaling_rows(repeats: int) -> list[dict]:
-    """Planning time against samples for each pair of SCALING_MOVES (the longer one ~10x the samples)."""
+    """Planning time against samples for each pair of SCALING_MOVES (the longer one ~10x the samples).
+
+    The best of the repeats: a ratio of two times should show the planner's
+    cost, not when another process took the core.
+    """
     rows = []
     for (u, tau, w), moves in SCALING_MOVES:
         first = None
         for move in moves:
             limits = Limits.symmetric(u, tau, w)
-            trajectory, time_s, _ = timed(lambda: plan(State(0.0), State(move), limits, AxisModel()), repeats)
+            trajectory, _, best_s = timed(lambda: plan(State(0.0), State(move), limits, AxisModel()), repeats)
             row = {"limits": {"u_max": u, "tau_max": tau, "w_max": w}, "move_rad": move,
-                   "samples": trajectory.samples, "time_s": time_s, "time_per_sample_s": time_s / trajectory.samples,
+                   "samples": trajectory.samples, "best_time_s": best_s, "time_per_sample_s": best_s / trajectory.samples,
                    "samples_ratio": None, "time_ratio": None}
             if first is None:
                 first = row
             else:
                 row["samples_ratio"] = row["samples"] / first["samples"]
-                row["time_ratio"] = row["time_s"] / first["time_s"]
+                row["time_ratio"] = row["best_time_s"] / first["best_time_s"]
             rows.append(row)
     return rows
 
@@ -261,11 +265,12 @@ def format_report(report: dict) -> str:
                   str(r["compared_with_lp"]), _text(r["longer_than_lp"]), _text(r["shorter_than_lp"]),
                   _text(r["max_violation"]), _text(r["target"])] for r in report["summary"]]),
         "",
-        "scaling (lock to first, rest to rest from 0; x = against the shorter move, time x / samples x <= 1 is linear or better)",
+        "scaling (lock to first, rest to rest from 0, best of the repeats; x = against the shorter move; "
+        "time x / samples x <= 1 is linear or better)",
         columns(["u_max", "tau_max", "w_max", "move rad", "samples", "ms", "us/sample", "samples x", "time x",
                  "time x / samples x"],
                 [[f"{r['limits']['u_max']:g}", f"{r['limits']['tau_max']:g}", f"{r['limits']['w_max']:g}",
-                  f"{r['move_rad']:g}", str(r["samples"]), _ms(r["time_s"]), f"{r['time_per_sample_s'] * 1e6:.2f}",
+                  f"{r['move_rad']:g}", str(r["samples"]), _ms(r["best_time_s"]), f"{r['time_per_sample_s'] * 1e6:.2f}",
                   _text(r["samples_ratio"]), _text(r["time_ratio"]),
                   "-" if r["time_ratio"] is None else f"{r['time_ratio'] / r['samples_ratio']:.2f}"]
                  for r in report["scaling"]]),
