@@ -149,6 +149,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                 q_top = min(q_top, n - p - 2)
                 q_bottom = max(0, n - p - 2 - last_b)
                 for bi in backward_set:
+                    if not PAIRS[fi, bi]:
+                        continue
                     # a + b = (tau_B[j] - tau_window) / h is monotone in q (non-decreasing for
                     # u_sync < 0, non-increasing for u_sync > 0: the backward path's torque
                     # cannot change faster than the u limits), so the q whose a + b can lie in
@@ -296,6 +298,9 @@ def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
     return u
 
 
+# Which forward path may patch onto which backward path.
+PAIRS = np.array([[FORWARD_FRAMES[i][2] == BACKWARD_FRAMES[j][2] for j in range(len(BACKWARD_FRAMES))]
+                  for i in range(len(FORWARD_FRAMES))])
 UP_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] > 0])
 DOWN_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] < 0])
 UP_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] < 0])   # mirrored and reversed
@@ -508,7 +513,7 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     Returns None when no sample count up to MAX_SAMPLES connects them.
     """
     theta0, dtheta, k_table, c_table = table
-    if np.allclose(x0, finish, rtol=0.0, atol=1e-12):
+    if np.max(np.abs(x0 - finish)) <= 1e-12:
         return np.empty(0), 0
     one = _single_step(x0, finish, h, limits, table)
     if one is not None:
@@ -545,10 +550,11 @@ def _bracket(n, search, finish, h, limits, table, rest_finish, varying, every_si
     exact by `refine_patch` count. None when no two bracket the finish.
     """
     theta0, dtheta, k_table, c_table = table
-    candidates = [(n, patch) for patch in np.concatenate(search.patches(n, every_side))]
-    if rest_finish and n > 2:
-        candidates += [(n - 1, patch) for patch in np.concatenate(search.patches(n - 1, every_side))]
-    candidates = [(count, patch) for count, patch in candidates if np.isfinite(patch[0])]
+    counts = [n, n - 1] if rest_finish and n > 2 else [n]
+    candidates = []
+    for count in counts:
+        patches = np.concatenate(search.patches(count, every_side))
+        candidates += [(count, patch) for patch in patches[np.isfinite(patches[:, 0])]]
     controls = {}
     if varying:
         exact = []

@@ -199,8 +199,15 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     states[0, 0] = x0[0]
     states[0, 1] = x0[1]
     states[0, 2] = x0[2]
+    constant = k_table.shape[0] == 1
     for i in range(n):
         k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
+        if constant and landing and omega == w_hi and abs(tau + c) <= 1e-15 * (t_hi - t_lo):
+            # landed on the velocity limit: the policy holds u = 0 from here (cruise), so the
+            # remaining samples follow in closed form from this one (zero acceleration exactly,
+            # not a rounding above it that would creep past w_hi)
+            _cruise(states, controls, i, theta, omega, -c, h, k, c, m, su)
+            break
         u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
         theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
         states[i + 1, 0] = m * theta
@@ -208,3 +215,15 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
         states[i + 1, 2] = m * tau
         controls[i] = su * u
     return states, controls
+
+
+@njit(cache=True)
+def _cruise(states, controls, start, theta, omega, tau, h, k, c, m, su):
+    """Samples start+1.. of a path holding u = 0 from frame state (theta, omega, tau) at sample start."""
+    for i in range(start, controls.shape[0]):
+        t = (i + 1 - start) * h
+        nt, nw, nq = zoh_step(theta, omega, tau, 0.0, t, k, c)
+        states[i + 1, 0] = m * nt
+        states[i + 1, 1] = su * nw
+        states[i + 1, 2] = m * nq
+        controls[i] = 0.0
