@@ -326,8 +326,10 @@ class _Streamer:
         taken = min(sent_before - r.buffer_level for r in reports)
         if taken < self.confirmed_taken:
             return   # the drives never un-take setpoints: a report placed at the wrong SYNC
-        self.clock_offset = self._wall_cycles(sync_time) - taken
         self.confirmed_taken = taken
+        if min(r.buffer_level for r in reports) > 0:
+            # an empty buffer says only that the drive took all it had, not where its clock is
+            self.clock_offset = self._wall_cycles(sync_time) - taken
 
     def _top_up(self) -> None:
         now = time.perf_counter()
