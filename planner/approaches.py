@@ -26,8 +26,12 @@ THESIS_TIME_CONSTANTS_H = (10.0, 5.0, 10.0 / 3.0)
 
 def run_approach(name: str, start: State, finish: State, limits: Limits, model: AxisModel,
                  t_sample_ahead_s: float | None = None, time_constants_s=None,
-                 test_values: int = THESIS_TEST_VALUES, max_samples: int | None = None) -> ApproachResult:
-    """One approach from start to finish; parameters default to the thesis' (in seconds for h = model.h)."""
+                 test_values: int = THESIS_TEST_VALUES, max_samples: int | None = None,
+                 one_sided_sync: bool = False) -> ApproachResult:
+    """One approach from start to finish; parameters default to the thesis' (in seconds for h = model.h).
+
+    one_sided_sync: the closed-loop approaches synchronise the torque as the thesis does (u_sync only).
+    """
     if name not in APPROACHES:
         raise PlannerInputError("approach", name, f"must be one of {', '.join(APPROACHES)}")
     reference = plan(start, finish, limits, model)
@@ -38,8 +42,8 @@ def run_approach(name: str, start: State, finish: State, limits: Limits, model: 
     h = float(model.h)
     if name == "temporal-interpolation":
         ahead = THESIS_SAMPLE_AHEAD_H * h if t_sample_ahead_s is None else t_sample_ahead_s
-        return temporal_interpolation(start, finish, limits, model, ahead, bound)
+        return temporal_interpolation(start, finish, limits, model, ahead, bound, one_sided_sync)
     if name == "state-feedback":
         constants = [c * h for c in THESIS_TIME_CONSTANTS_H] if time_constants_s is None else time_constants_s
-        return state_feedback(start, finish, limits, model, constants, bound)
-    return control_signal(start, finish, limits, model, int(name[-1]), test_values, bound)
+        return state_feedback(start, finish, limits, model, constants, bound, one_sided_sync)
+    return control_signal(start, finish, limits, model, int(name[-1]), test_values, bound, one_sided_sync)

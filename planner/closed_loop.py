@@ -105,9 +105,16 @@ def default_bound(reference_samples: int) -> int:
     return BOUND_FACTOR * reference_samples + BOUND_EXTRA
 
 
-def braking_paths(axis: LimitedAxis, finish, max_samples: int, u_scale: float = 1.0) -> dict:
+def braking_paths(axis: LimitedAxis, finish, max_samples: int, u_scale: float = 1.0,
+                  one_sided_sync: bool = False) -> dict:
     """The braking paths into the finish for a move up (+1) and down (-1)."""
-    return {direction: braking_path(finish, direction, axis, max_samples, u_scale) for direction in (1.0, -1.0)}
+    return {direction: braking_path(finish, direction, axis, max_samples, u_scale, one_sided_sync)
+            for direction in (1.0, -1.0)}
+
+
+def sync_parameters(parameters: dict, one_sided_sync: bool) -> dict:
+    """An approach's parameters, noting the thesis' one-sided synchronisation when used."""
+    return {**parameters, "one_sided_sync": True} if one_sided_sync else parameters
 
 
 def move_direction(x, finish) -> float:

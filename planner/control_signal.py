@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.closed_loop import (ApproachResult, braking_paths, deadbeat_feasible, move_direction,
-                                 run_closed_loop, validated_axis)
+                                 run_closed_loop, sync_parameters, validated_axis)
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 
@@ -76,13 +76,16 @@ def _root(values: np.ndarray, gaps: np.ndarray, i: int) -> float:
 
 
 def control_signal(start: State, finish: State, limits: Limits, model: AxisModel, sequence_type: int,
-                   test_values: int, max_samples: int) -> ApproachResult:
-    """Run the approach with sequences of sequence_type (1 or 2) and test_values v for at most max_samples."""
+                   test_values: int, max_samples: int, one_sided_sync: bool = False) -> ApproachResult:
+    """Run the approach with sequences of sequence_type (1 or 2) and test_values v for at most max_samples.
+
+    one_sided_sync: the thesis' torque synchronisation (`limited_steps` docstring).
+    """
     kind = validate_sequence_type(sequence_type)
     count = validate_test_values(test_values)
     axis = validated_axis(start, finish, limits, model)
     goal = finish.as_array()
-    paths = braking_paths(axis, goal, max_samples)
+    paths = braking_paths(axis, goal, max_samples, one_sided_sync=one_sided_sync)
     upward = np.linspace(limits.u_min, limits.u_max, count)
 
     def controller(x: np.ndarray, _: int) -> tuple[float, bool]:
@@ -100,4 +103,5 @@ def control_signal(start: State, finish: State, limits: Limits, model: AxisModel
             gaps[i] = direction * (path.match(test).theta - test[0])
         return choose_test_value(values, gaps), True
 
-    return run_closed_loop(NAMES[kind], {"test_values": count}, start, finish, axis, controller, max_samples)
+    parameters = sync_parameters({"test_values": count}, one_sided_sync)
+    return run_closed_loop(NAMES[kind], parameters, start, finish, axis, controller, max_samples)

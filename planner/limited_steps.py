@@ -14,11 +14,19 @@ controlled intersection, intersection by control signal) share these pieces:
   push-up policy in a reversed frame, u_max in backward time for a move up,
   thesis 2.6), computed once per direction.
 - `BrakingPath.match`: the thesis' brakingDataFromTauAndW. Every backward
-  state B_j is carried with u_sync (Eq. 2.73) to the current torque (state
-  S_j, exact ZOH over t_sync = (tau - tau_Bj) / u_sync, negative when S_j lies
-  before B_j); the first S_j whose velocity passes the current one and the one
-  before it are interpolated linearly to the current velocity. The result's
-  angle is where the braking path has the current velocity and torque.
+  state B_j is carried to the current torque (state S_j, exact ZOH over
+  t_sync = (tau - tau_Bj) / u); the first S_j whose velocity passes the
+  current one and the one before it are interpolated linearly to the current
+  velocity. The result's angle is where the braking path has the current
+  velocity and torque.
+
+Synchronisation. The thesis carries the torque with u_sync of Eq. 2.73 only
+(u_min for a move up). When the current torque lies below B_j's, S_j then
+lies after B_j (t_sync > 0) and the candidate path runs backward in time.
+By default u_sync is used where it carries the torque down to B_j's and the
+opposite limit (u_counter) where it must rise, so that t_sync <= 0 always and
+every candidate is a path the axis can follow; `one_sided_sync=True` is the
+thesis' version (the reproduction report compares both).
 
 Candidates. p = 0 is the finish itself, p = j + 1 is S_j. A match lies
 between candidates p - 1 and p with weight `inter` on p.
@@ -210,11 +218,12 @@ class BrakingPath:
 
 
 def braking_path(finish, direction: float, axis: LimitedAxis, max_samples: int,
-                 u_scale: float = 1.0) -> BrakingPath:
+                 u_scale: float = 1.0, one_sided_sync: bool = False) -> BrakingPath:
     """The backward path from finish for a move in `direction` (+1 up, -1 down), cut after it cruises.
 
     u_scale < 1 narrows the u limits the backward steps (and u_sync) use
-    (thesis 3.5: 90 %). The path ends one sample after it reaches the velocity
+    (thesis 3.5: 90 %). one_sided_sync: the thesis' u_sync only (module
+    docstring). The path ends one sample after it reaches the velocity
     limit with zero acceleration (every later candidate repeats it), or after
     max_samples.
     """
@@ -238,5 +247,6 @@ def braking_path(finish, direction: float, axis: LimitedAxis, max_samples: int,
     end = min(end, len(states))
     return BrakingPath(states=states[:end], controls=controls[:end - 1], direction=float(direction),
                        u_sync=scaled.u_min if direction > 0 else scaled.u_max,
-                       u_counter=scaled.u_max if direction > 0 else scaled.u_min,
+                       u_counter=(scaled.u_min if one_sided_sync else scaled.u_max) if direction > 0 else
+                       (scaled.u_max if one_sided_sync else scaled.u_min),
                        k=kc[:end, 0], c=kc[:end, 1], h=axis.h)

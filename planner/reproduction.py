@@ -132,19 +132,26 @@ WHY = {
 
 @dataclass(frozen=True)
 class Row:
+    """One figure's run; one_sided: the same closed-loop approach with the thesis' one-sided sync."""
+
     figure: Figure
     reference_samples: int
     result: ApproachResult
+    one_sided: ApproachResult | None = None
 
     @property
     def settled_ms(self) -> float | None:
         return None if self.result.settled_s is None else self.result.settled_s * 1e3
 
+    def percent_of(self, result: ApproachResult) -> float | None:
+        """% of result's settling time over the time-optimal (None when not reached)."""
+        if result.settled_samples is None:
+            return None
+        return 100.0 * (result.settled_samples - self.reference_samples) / self.reference_samples
+
     @property
     def percent(self) -> float | None:
-        if self.result.settled_samples is None:
-            return None
-        return 100.0 * (self.result.settled_samples - self.reference_samples) / self.reference_samples
+        return self.percent_of(self.result)
 
     @property
     def feasible(self) -> bool:
@@ -175,7 +182,11 @@ def run_figure(figure: Figure) -> Row:
     start, finish = State(0.0), State(figure.step_rad)
     reference = plan(start, finish, figure.limits, THESIS_AXIS)
     result = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, **figure.parameters)
-    return Row(figure, reference.samples, result)
+    one_sided = None
+    if figure.approach != "lock-to-first":
+        one_sided = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, one_sided_sync=True,
+                                 **figure.parameters)
+    return Row(figure, reference.samples, result, one_sided)
 
 
 def plot_name(figure: Figure) -> str:
@@ -219,6 +230,16 @@ def thesis_figure_text(f: Figure) -> str:
     return text
 
 
+def _one_sided_text(row: Row) -> str:
+    if row.one_sided is None:
+        return ""
+    if row.one_sided.settled_s is None:
+        return "not reached"
+    feasible = row.one_sided.trajectory.check(row.figure.limits).feasible()
+    return (f"{row.one_sided.settled_s * 1e3:.1f} ms, {row.percent_of(row.one_sided):+.1f} %"
+            + ("" if feasible else ", INFEASIBLE"))
+
+
 def report_markdown(rows: list[Row], plots: list[str]) -> str:
     lines = [
         "# Reproduction of thesis 4.6-4.10: the four patching approaches",
@@ -231,8 +252,9 @@ def report_markdown(rows: list[Row], plots: list[str]) -> str:
         "the limits (the closed-loop approaches simulate through the limited forward model). "
         "'not reached': not at the finish within the sample bound (10 x the optimum + 50 samples).",
         "",
-        "| figure | case | approach | parameters | settling (ms) | % over time-optimal | feasible | thesis | agrees |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| figure | case | approach | parameters | settling (ms) | % over time-optimal | feasible "
+        "| one-sided sync (thesis 7.1) | thesis | agrees |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         f = row.figure
@@ -240,7 +262,7 @@ def report_markdown(rows: list[Row], plots: list[str]) -> str:
         lines.append(
             f"| {f.figure} | 0 -> {f.step_rad:g} rad ({f.limits_text}) | {f.approach} | {f.parameters_text} | "
             f"{_number(row.settled_ms)} | {_number(row.percent, '+.1f', ' %')} | "
-            f"{'yes' if row.feasible else 'NO'} | {thesis_figure_text(f)} | {agrees} |")
+            f"{'yes' if row.feasible else 'NO'} | {_one_sided_text(row)} | {thesis_figure_text(f)} | {agrees} |")
     lines += ["", "## Where the project's figure differs from the thesis' by more than a factor of two", ""]
     flagged = [row for row in rows if row.disagrees]
     if not flagged:

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from planner.closed_loop import (ApproachResult, braking_paths, deadbeat_feasible, move_direction,
-                                 run_closed_loop, validated_axis)
+                                 run_closed_loop, sync_parameters, validated_axis)
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 
@@ -52,12 +52,15 @@ def pole_placement_gain(k: float, h: float, poles) -> np.ndarray:
 
 
 def state_feedback(start: State, finish: State, limits: Limits, model: AxisModel,
-                   time_constants_s, max_samples: int) -> ApproachResult:
-    """Run the approach with three pole time constants (s) for at most max_samples."""
+                   time_constants_s, max_samples: int, one_sided_sync: bool = False) -> ApproachResult:
+    """Run the approach with three pole time constants (s) for at most max_samples.
+
+    one_sided_sync: the thesis' torque synchronisation (`limited_steps` docstring).
+    """
     constants = validate_time_constants(time_constants_s)
     axis = validated_axis(start, finish, limits, model)
     goal = finish.as_array()
-    paths = braking_paths(axis, goal, max_samples, BACKWARD_U_SCALE)
+    paths = braking_paths(axis, goal, max_samples, BACKWARD_U_SCALE, one_sided_sync)
     h = axis.h
     poles = [math.exp(-h / constant) for constant in constants]
 
@@ -71,5 +74,5 @@ def state_feedback(start: State, finish: State, limits: Limits, model: AxisModel
         k, _ = model.k_and_c(float(x[0]))
         return float(u_back + pole_placement_gain(k, h, poles) @ (match.state - x)), True
 
-    return run_closed_loop(NAME, {"time_constants_s": list(constants)}, start, finish, axis, controller,
-                           max_samples)
+    parameters = sync_parameters({"time_constants_s": list(constants)}, one_sided_sync)
+    return run_closed_loop(NAME, parameters, start, finish, axis, controller, max_samples)

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from planner.closed_loop import (ApproachResult, braking_paths, deadbeat_control, move_direction,
-                                 run_closed_loop, validated_axis)
+                                 run_closed_loop, sync_parameters, validated_axis)
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 
@@ -36,12 +36,16 @@ def validate_sample_ahead(t_sample_ahead_s: float) -> float:
 
 
 def temporal_interpolation(start: State, finish: State, limits: Limits, model: AxisModel,
-                           t_sample_ahead_s: float, max_samples: int) -> ApproachResult:
-    """Run the approach with t_sample_ahead (s; thesis: 0, 1.9 h, 2 h) for at most max_samples."""
+                           t_sample_ahead_s: float, max_samples: int,
+                           one_sided_sync: bool = False) -> ApproachResult:
+    """Run the approach with t_sample_ahead (s; thesis: 0, 1.9 h, 2 h) for at most max_samples.
+
+    one_sided_sync: the thesis' torque synchronisation (`limited_steps` docstring).
+    """
     ahead = validate_sample_ahead(t_sample_ahead_s)
     axis = validated_axis(start, finish, limits, model)
     goal = finish.as_array()
-    paths = braking_paths(axis, goal, max_samples)
+    paths = braking_paths(axis, goal, max_samples, one_sided_sync=one_sided_sync)
     h = axis.h
 
     def controller(x: np.ndarray, _: int) -> tuple[float, bool]:
@@ -63,4 +67,5 @@ def temporal_interpolation(start: State, finish: State, limits: Limits, model: A
             return deadbeat_control(axis, x, goal[0]), False
         return deadbeat_control(axis, x, path.theta_after(now, x[2], ahead)), True
 
-    return run_closed_loop(NAME, {"t_sample_ahead_s": ahead}, start, finish, axis, controller, max_samples)
+    parameters = sync_parameters({"t_sample_ahead_s": ahead}, one_sided_sync)
+    return run_closed_loop(NAME, parameters, start, finish, axis, controller, max_samples)
