@@ -328,6 +328,7 @@ class _Search:
         self.length = 0
         self.done = set()
         self.complete = {}      # (n, side) -> (hi, lo) of a scan that looked at every patch
+        self.first_found = {}   # (n, side) -> (hi, lo) of a scan that stopped at the first patch it sought
 
     def reserve(self, n):
         """Size the paths for n samples now (they are grown by doubling otherwise)."""
@@ -371,12 +372,18 @@ class _Search:
         # a scan that stops early is partial; one that found nothing to stop at looked at everything
         if stop == 0 or not np.isfinite((hi if stop > 0 else lo)[:, 0]).any():
             self.complete[(n, side)] = (hi, lo)
+        else:
+            self.first_found[(n, side)] = (hi, lo)
         return hi, lo
 
-    def patches(self, n, every_side=False):
+    def patches(self, n, every_side=False, first_found=False):
         """The best patches of n samples per combination, from above and below the finish:
-        of the finish's side, or of every side."""
-        return self._patches(n, 0 if every_side else self.direction, 0)
+        of the finish's side, or of every side; first_found: the search's own early-stopped
+        scan will do if there is one (its patch reaches the finish, not necessarily the nearest)."""
+        side = 0 if every_side else self.direction
+        if first_found and (n, side) in self.first_found:
+            return self.first_found[(n, side)]
+        return self._patches(n, side, 0)
 
     def reaches(self, n):
         """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
@@ -553,7 +560,10 @@ def _bracket(n, search, finish, h, limits, table, rest_finish, varying, every_si
     counts = [n, n - 1] if rest_finish and n > 2 else [n]
     candidates = []
     for count in counts:
-        patches = np.concatenate(search.patches(count, every_side))
+        # For a rest finish the patch that first reached the finish in n samples and those of
+        # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.
+        quick = rest_finish and count == n and not varying and not every_side
+        patches = np.concatenate(search.patches(count, every_side, first_found=quick))
         candidates += [(count, patch) for patch in patches[np.isfinite(patches[:, 0])]]
     controls = {}
     if varying:
