@@ -126,22 +126,20 @@ class Rig:
         for drive in self.drives.values():
             drive.enable()
 
-    def stop_all(self, quick: bool = True) -> list[str]:
-        """Quick stop (if asked) and disable every axis; returns what failed, never raises."""
+    def quick_stop_all(self) -> list[str]:
+        """Quick stop every axis in Operation Enabled (ramp at 0x6085); what failed, never raises."""
+        return self._each(lambda drive: drive.state() == cia402.State.OPERATION_ENABLED and drive.quick_stop())
+
+    def disable_all(self) -> list[str]:
+        """Disable every axis that is not already off or in fault; what failed, never raises."""
+        return self._each(lambda drive: drive.state() not in (cia402.State.FAULT, cia402.State.SWITCH_ON_DISABLED)
+                          and drive.disable())
+
+    def _each(self, action) -> list[str]:
         problems = []
-        for node_id, drive in self.drives.items():
+        for drive in self.drives.values():
             try:
-                state = drive.state()
-                if quick and state == cia402.State.OPERATION_ENABLED:
-                    drive.quick_stop()
-            except DrivesError as error:
-                problems.append(str(error))
-        if quick:
-            self.settle(0.2)
-        for node_id, drive in self.drives.items():
-            try:
-                if drive.state() not in (cia402.State.FAULT, cia402.State.SWITCH_ON_DISABLED):
-                    drive.disable()
+                action(drive)
             except DrivesError as error:
                 problems.append(str(error))
         return problems
@@ -158,7 +156,7 @@ class Rig:
         """Orderly shutdown: disable every axis, NMT stop, disconnect."""
         try:
             if self.network.bus is not None and self.scalings:
-                self.stop_all(quick=False)
+                self.disable_all()
                 for drive in self.drives.values():
                     drive.nmt("STOPPED")
         finally:

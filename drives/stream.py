@@ -453,20 +453,14 @@ class _Streamer:
     def _stop_all(self) -> None:
         """Quick stop every axis, stream idle, let the ramp run, disable every axis (never raises)."""
         rig = self.rig
-        problems = []
-        for node, drive in rig.drives.items():
-            try:
-                if drive.state() == cia402.State.OPERATION_ENABLED:
-                    drive.quick_stop()
-            except DrivesError as error:
-                problems.append(str(error))
+        problems = rig.quick_stop_all()
         for node in self.nodes:
             try:
                 rig.drive(node).write_at(0x2200, 3, STREAM_IDLE)
             except DrivesError as error:
                 problems.append(str(error))
         rig.settle(STOP_SETTLE_S)
-        problems += rig.stop_all(quick=False)
+        problems += rig.disable_all()
         for line in problems:
             self.options.log(f"while stopping: {line}")
 
