@@ -93,11 +93,21 @@ class AxisModel:
             k, c = self.k_and_c(0.0)
             return 0.0, 1.0, np.array([k]), np.array([c])
         grid = np.linspace(theta_low, theta_high, TABLE_POINTS)
-        k = np.empty_like(grid)
-        c = np.empty_like(grid)
-        for i, theta in enumerate(grid):
-            k[i], c[i] = self.k_and_c(float(theta))
-        return float(grid[0]), float(grid[1] - grid[0]), k, c
+        inertia = _on_grid(self.inertia, grid)
+        return float(grid[0]), float(grid[1] - grid[0]), self.gear / inertia, _on_grid(self.tau_ext, grid)
+
+
+def _on_grid(parameter: ParameterOfTheta, grid: np.ndarray) -> np.ndarray:
+    """A constant or a function of theta on every point of grid (one call with the array if it takes one)."""
+    if not callable(parameter):
+        return np.full(len(grid), float(parameter))
+    try:
+        values = np.asarray(parameter(grid), dtype=float)
+        if values.shape == grid.shape:
+            return values
+    except (TypeError, ValueError):
+        pass
+    return np.array([parameter(float(theta)) for theta in grid])
 
 
 def _require_finite(field: str, value) -> float:

@@ -83,17 +83,19 @@ def _gravity_fields(fields) -> dict:
 
 def gravity_torque(mass_kg: float, length_m: float, gear: float, g_m_s2: float = 9.81,
                    theta0_rad: float = 0.0) -> Callable[[float], float]:
-    """tau_ext(theta) = -(m g l / G) cos(theta - theta0): a point mass on the arm, referred to the motor (Nm)."""
+    """tau_ext(theta) = -(m g l / G) cos(theta - theta0): a point mass on the arm, referred to the motor (Nm).
+
+    theta may be a number or an array."""
     amplitude = mass_kg * g_m_s2 * length_m / gear
 
-    def tau_ext(theta: float) -> float:
-        return -amplitude * math.cos(theta - theta0_rad)
+    def tau_ext(theta):
+        return -amplitude * np.cos(np.asarray(theta) - theta0_rad)
 
     return tau_ext
 
 
 def table_function(field: str, theta_rad, values) -> Callable[[float], float]:
-    """Linear interpolation over theta (rad), ends held; the points must rise strictly."""
+    """Linear interpolation over theta (rad), ends held; the points must rise strictly. theta: number or array."""
     try:
         theta = np.asarray(theta_rad, dtype=float)
         value = np.asarray(values, dtype=float)
@@ -106,7 +108,7 @@ def table_function(field: str, theta_rad, values) -> Callable[[float], float]:
     if np.any(np.diff(theta) <= 0):
         raise PlannerInputError(f"{field}.theta_rad", theta_rad, "must rise strictly")
 
-    def interpolate(angle: float) -> float:
-        return float(np.interp(angle, theta, value))
+    def interpolate(angle):
+        return np.interp(angle, theta, value)
 
     return interpolate

@@ -8,9 +8,10 @@ from planner.lock_to_first import lock_to_first, simulate
 from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
 from planner.trajectory import Trajectory
 
-# With varying dynamics the windows hold k and c for a few samples; planning
-# against limits this much tighter keeps the result inside the true ones.
-VARYING_MARGIN = 1e-2
+# With varying dynamics the windows hold k and c for a few samples and the end
+# is corrected afterwards; planning against limits this much tighter keeps the
+# result inside the true ones. Each margin is tried until the result is feasible.
+VARYING_MARGINS = (1e-2, 3e-2, 1e-1, 3e-1)
 
 
 def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel()) -> Trajectory:
@@ -26,16 +27,20 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
     validate_state("start", start, limits, model, backward=False)
     validate_state("finish", finish, limits, model, backward=True)
     table = model.dynamics_table(low, high)
-    planning_limits = limits.as_array()
-    if model.varying:
-        planning_limits = planning_limits * (1.0 - VARYING_MARGIN)
     x0 = start.as_array()
     xf = finish.as_array()
-    found = lock_to_first(x0, xf, float(model.h), planning_limits, table, model.varying)
-    if found is None:
-        raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
-    u, patch_index = found
-    return trajectory_from_controls(x0, u, model, table, patch_index)
+    if not model.varying:
+        found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, False)
+        if found is None:
+            raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
+        return trajectory_from_controls(x0, found[0], model, table, found[1])
+    for margin in VARYING_MARGINS:
+        found = lock_to_first(x0, xf, float(model.h), limits.as_array() * (1.0 - margin), table, True)
+        if found is not None:
+            trajectory = trajectory_from_controls(x0, found[0], model, table, found[1])
+            if trajectory.check(limits).feasible() and abs(trajectory.theta[-1] - finish.theta) <= 1e-6:
+                return trajectory
+    raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
 
 
 def trajectory_from_controls(x0, u, model: AxisModel, table, patch_index: int = 0) -> Trajectory:
