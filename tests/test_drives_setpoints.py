@@ -60,6 +60,9 @@ def test_position_limits_are_checked_before_anything():
         check_trajectory("axis1", ramp(to=1.5, tau=0.0), axis)
     with pytest.raises(TrajectoryError, match="torque limits"):
         check_trajectory("axis1", ramp(tau=0.6), axis)
+    jump = SampledTrajectory(np.zeros(3), np.array([0.0, 0.3, 0.3]))    # 0.3 Nm in 0.4 ms = 750 Nm/s
+    with pytest.raises(TrajectoryError, match=r"axis1.u\[0\] = 749.99.*torque rate limits \[-100, 100\] Nm/s"):
+        check_trajectory("axis1", jump, axis)
 
 
 def test_start_away_from_the_axis_is_refused():
