@@ -97,37 +97,61 @@ FIGURES = [
     Figure("4.26", 0.05, SMALL, "control-signal-2", thesis_ms=45.6, thesis_percent=7.5),
 ]
 
-# What we found when the project's figure and the thesis' disagree, per approach (report.md).
+# What we found where the project's figure and the thesis' disagree, per approach (report.md).
+# Measured on the figures' cases with this code; the numbers are in the report's table.
 WHY = {
     "temporal-interpolation": (
-        "The reference the deadbeat controller chases is re-derived every sample from the state the "
-        "previous reference produced, so every approximation (linear interpolation between samples, "
-        "between the two braking candidates, the fixed t_sample_ahead) feeds back; the thesis says "
-        "itself (4.7) that t_sample_ahead only compensates in some cases and that the error "
-        "accumulates. The settling time is therefore very sensitive to details the thesis does not "
-        "print: its braking function's one-sided torque synchronisation and its velocity-limit test "
-        "(which let the velocity overshoot by a few percent), where ours are exact and two-sided. "
-        "With t_sample_ahead = 0 the loop is still oscillating at the sample bound."),
+        "With t_sample_ahead = 0 the loop jumps between the u limits for the first ~12 ms (as in the "
+        "thesis' Fig. 4.12) and then creeps: the deadbeat's reference is the intersection re-derived from "
+        "the current state, just ahead of it, so each sample removes only part of the remaining gap; at "
+        "the bound (170 samples) 2.3e-4 of the step is left, and the 1e-9 rad tolerance is met after "
+        "246 samples (98.4 ms; thesis 30.8 ms). With 1.9h and 2h the reference sampled ahead along the "
+        "interpolated braking path overshoots (1.3 % and 20 % of the 0.0001 rad step) and the end rings "
+        "until the reference settles. The thesis says itself (4.7) that a fixed t_sample_ahead only "
+        "compensates in some cases and that the error accumulates, so the figures depend on "
+        "approximations it does not print: with its one-sided torque synchronisation (column beside) "
+        "4.14 and 4.15 come closer (+66.7 %, +93.9 %) but are still more than twice its figures; its "
+        "forward model also let the velocity pass its limit by a few percent, ours never does."),
     "state-feedback": (
-        "The backward state the feedback compares against is the braking path's state with the "
-        "current velocity and torque (thesis 3.3, 3.5), so the error x_back - x has only a position "
-        "component and the feedback cannot damp velocity or torque. With the slow time constants the "
-        "loop settles into an equilibrium where the braking path's own control (u_sync, 90 % of "
-        "u_max) balances the position feedback, and the axis creeps towards the finish at about "
-        "1 mrad/s (7e-4 of the step per sample) until the sample bound; with the fast ones it saturates and rings before the "
-        "deadbeat check takes over. The thesis' exact definition of x_back, u_back and t_sync "
-        "differs in details it does not print, to which this loop is very sensitive."),
+        "The state the feedback compares against is the braking path's state with the current velocity "
+        "and torque (3.3, 3.5), so x_back - x has a position component only: the feedback is a position "
+        "gain L1 (4.1e6 Nm/s/rad for [3h, 1.5h, h], 2.1e5 for [10h, 5h, 10h/3]) on top of the braking "
+        "path's own u. We use u = u_back + L (x_back - x), the sign that gives the error dynamics A - B L "
+        "the placed poles (Eq. 3.9 as printed has the other). With the slow poles the first request from "
+        "rest is L1 x 1e-4 rad = 21 Nm/s, and the loop settles into a creep in which the braking path's "
+        "braking u_back balances the position term: 47 % of the 0.0001 rad step is left at the bound of "
+        "170 samples (1.1 % after 1000); 0.00002 rad is reached after 660 samples. With the fast poles "
+        "it saturates at u_max, overshoots by 12 % of the step (as the thesis' Fig. 4.17 does) and the "
+        "deadbeat check finishes after 17 samples, sooner than the thesis' 25. The thesis' 17 samples "
+        "with the slow poles need a push near u_max from rest, which this error cannot produce; the "
+        "thesis does not print how its x_back, u_back and t_sync differ."),
     "control-signal-1": (
-        "A one-sample test sequence reacts to the braking path's linear-interpolation errors with "
-        "the full u range in the next sample, so the end oscillates (thesis 4.9: 'oscillations at "
-        "the end'); how long depends on the braking function's details. Ours synchronises the "
-        "torque with u_min or u_max, whichever carries it to the braking path in forward time (the "
-        "thesis' only with u_sync of Eq. 2.73, under which the type-1 loop ran away on every case "
-        "here), and never lets the velocity pass its limit."),
+        "Ours settles on all three cases, as the thesis' did, sooner on 0.0001 and 0.05 rad and later on "
+        "0.03 rad; how long the end rings depends on the matching's approximations. The end phase is "
+        "where the thesis' rules for 'no crossing' misfire: decelerating at the torque limit, every v "
+        "below it is clipped alike (parallel pairs) and every test state lies past the braking angle, so "
+        "the rules keep the leftmost v (no torque rise) even where the gaps shrink with v: the torque "
+        "rises a sample or more late and the axis turns back at the finish. With the thesis' one-sided "
+        "synchronisation type 1 does not settle on 0.0001 and 0.03 rad and needs 950 samples on 0.05 rad "
+        "(column beside). (While building this, replacing the 'no crossing' rules by 'the v whose test "
+        "state lies nearest the braking path' gave 17 / 116 / 132 samples for type 1 and 13 / 96 / 120 "
+        "for type 2; that is not the thesis' rule, so it is not what runs.)"),
     "control-signal-2": (
-        "As for type 1, the closed loop's end phase depends on the braking function's approximations; "
-        "the two-sample test (v, then 0) damps it, so the type-2 figures are the closest to the thesis'."),
+        "The test (v, then 0) holds the torque for a sample the braking path would ramp, so on the torque "
+        "ramps the chosen v is gentler than the optimum's -100 Nm/s (plot of 4.25): the axis falls "
+        "behind the braking path, meets the -0.5 Nm limit late and the end-phase misfire described for "
+        "type 1 adds the rest (+51.2 % on 0.03 rad against +8.5 %). On 0.0001 rad ours is better than the "
+        "thesis' (+8.3 % against +17 %; the factor-of-two rule flags it from below). With the thesis' "
+        "one-sided synchronisation (column beside) the figures are the nearest to the thesis'."),
 }
+INTRODUCTION = (
+    "The three closed-loop approaches re-derive the intersection at every sample from the state the "
+    "previous sample produced, so their approximations feed back (thesis 4.9 and 5: 'closed-loop "
+    "dynamics which can become very complicated to analyse'). Their settling times therefore depend "
+    "on details the thesis does not print (its Maple syncTau, its exact velocity-limit handling); the "
+    "column 'one-sided sync' reruns each with the thesis' synchronisation (u_sync of Eq. 2.73 only, "
+    "`planner.limited_steps`) to show how much one such detail moves them. Lock to first has no "
+    "feedback and equals the time-optimal reference exactly, as in the thesis.")
 
 
 @dataclass(frozen=True)
@@ -263,7 +287,8 @@ def report_markdown(rows: list[Row], plots: list[str]) -> str:
             f"| {f.figure} | 0 -> {f.step_rad:g} rad ({f.limits_text}) | {f.approach} | {f.parameters_text} | "
             f"{_number(row.settled_ms)} | {_number(row.percent, '+.1f', ' %')} | "
             f"{'yes' if row.feasible else 'NO'} | {_one_sided_text(row)} | {thesis_figure_text(f)} | {agrees} |")
-    lines += ["", "## Where the project's figure differs from the thesis' by more than a factor of two", ""]
+    lines += ["", "## Where the project's figure differs from the thesis' by more than a factor of two", "",
+              INTRODUCTION, ""]
     flagged = [row for row in rows if row.disagrees]
     if not flagged:
         lines.append("None.")
