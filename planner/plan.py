@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from planner.errors import PlannerInputError, PlanningFailed
-from planner.lock_to_first import lock_to_first, simulate
+from planner.lock_to_first import lock_to_first
+from planner.steps import simulate
 from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
 from planner.trajectory import Trajectory
 

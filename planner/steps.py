@@ -227,3 +227,17 @@ def _cruise(states, controls, start, theta, omega, tau, h, k, c, m, su):
         states[i + 1, 1] = su * nw
         states[i + 1, 2] = m * nq
         controls[i] = 0.0
+
+
+@njit(cache=True)
+def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
+    """States (len(u) + 1, 3) of the real axis driven by u, parameters of every step's start."""
+    n = u.shape[0]
+    x = np.empty((n + 1, 3))
+    x[0, 0] = x0[0]
+    x[0, 1] = x0[1]
+    x[0, 2] = x0[2]
+    for i in range(n):
+        k, c = k_c_at(x[i, 0], theta0, dtheta, k_table, c_table)
+        x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = zoh_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, k, c)
+    return x
