@@ -55,6 +55,13 @@ def test_bad_approach_parameters_exit_2_with_one_line(capsys, argv, field):
     assert len(err.strip().splitlines()) == 1 and field in err
 
 
+def test_batch_is_lock_to_first_only(capsys, tmp_path):
+    batch = tmp_path / "cases.jsonl"
+    batch.write_text(json.dumps({"finish": [0.03, 0, 0]}) + "\n")
+    code, out, err = run(capsys, "plan", "--batch", str(batch), "--approach", "control-signal-2")
+    assert code == 2 and out == "" and "lock-to-first only" in err
+
+
 def _table(report: str) -> list[list[str]]:
     lines = [line for line in report.splitlines() if line.startswith("| ") and not line.startswith("| figure")]
     return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines]
