@@ -124,7 +124,9 @@ WHY = {
         "it saturates at u_max, overshoots by 12 % of the step (as the thesis' Fig. 4.17 does) and the "
         "deadbeat check finishes after 17 samples, sooner than the thesis' 25. The thesis' 17 samples "
         "with the slow poles need a push near u_max from rest, which this error cannot produce; the "
-        "thesis does not print how its x_back, u_back and t_sync differ."),
+        "thesis does not print how its x_back, u_back and t_sync differ; reading x_back as the "
+        "unsynchronised backward state instead (velocity and torque errors included) was worse while "
+        "building this (163 samples with the fast poles, the slow ones not reached)."),
     "control-signal-1": (
         "Ours settles on all three cases, as the thesis' did, sooner on 0.0001 and 0.05 rad and later on "
         "0.03 rad; how long the end rings depends on the matching's approximations. The end phase is "
