@@ -52,7 +52,7 @@ def validate_sequence_type(sequence_type) -> int:
 def choose_test_value(values: np.ndarray, gaps: np.ndarray) -> float:
     """The v of the rules in the module docstring; values in the testing direction (braking end first)."""
     left, right = gaps[:-1], gaps[1:]
-    crossing = (left == 0) | (left * right < 0)
+    crossing = (left == 0) | (right == 0) | (left * right < 0)
     if crossing.any():
         return _root(values, gaps, int(np.argmax(crossing)))
     if (gaps > 0).all():

@@ -78,6 +78,9 @@ def test_control_signal_rules_of_figs_3_5_and_3_6():
     values = np.linspace(-100.0, 100.0, 5)
     # a crossing between -50 and 0: the interpolated root (Fig. 3.5)
     assert choose_test_value(values, np.array([3.0, 1.0, -1.0, -3.0, -5.0])) == pytest.approx(-25.0)
+    # the last test state exactly on the braking path
+    assert choose_test_value(values, np.array([4.0, 3.0, 2.0, 1.0, 0.0])) == 100.0
+    assert choose_test_value(values, np.array([0.0, -1.0, -2.0, -3.0, -4.0])) == -100.0
     # room left for every v: push
     assert choose_test_value(values, np.array([9.0, 8.0, 7.0, 6.0, 5.0])) == 100.0
     # past the braking point, the first pairs parallel (clipped alike): their left value (Fig. 3.6)
