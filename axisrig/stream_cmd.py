@@ -14,7 +14,7 @@ from pathlib import Path
 
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
-from drives.stream import StreamOptions
+from drives.stream import FULL_TRACE, StreamOptions
 from drives.trajectory_file import join, read_trajectory_csv
 
 from axisrig.drives_cmd import add_rig_arguments, bus_errors, open_rig, rig_config
@@ -36,6 +36,8 @@ def register(subparsers) -> None:
     parser.add_argument("--out", help="directory for the recordings (default out/stream-<UTC time>)")
     parser.add_argument("--buffer", type=int, help="setpoints to keep in the drives' buffers (default from the config)")
     parser.add_argument("--settle", type=float, default=0.1, help="seconds recorded after the last setpoint")
+    parser.add_argument("--no-trace", action="store_true",
+                        help="upload no drive trace after the move (long streams: the reports every 40 ms only)")
     parser.add_argument("--stop-sending-after", type=float, metavar="S",
                         help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
     add_rig_arguments(parser)
@@ -112,7 +114,7 @@ def run(args) -> int:
         bar = _ProgressBar() if duration_s >= PROGRESS_MIN_S and sys.stderr.isatty() else None
         options = StreamOptions(feedforward=not args.no_feedforward, buffer_target_setpoints=args.buffer,
                                 settle_s=args.settle, record_dir=out, stop_sending_after_s=args.stop_sending_after,
-                                on_progress=bar)
+                                on_progress=bar, trace_signals=None if args.no_trace else FULL_TRACE)
         try:
             result = rig.stream(trajectories, options)
         finally:
