@@ -236,12 +236,13 @@ class Drive:
             return list(self._emergencies)
 
     def check_no_fault(self) -> None:
+        """`DriveFault` if the drive is in fault or sent an EMCY since its last fault reset."""
+        reset = f"`axisrig drives set {self.node_id} controlword 128` (or Drive.fault_reset) resets it"
         emcy = self.emergencies()
         if emcy:
-            raise DriveFault(str(emcy[-1]))
+            raise DriveFault(f"{emcy[-1]}; {reset}")
         if self.statusword() & cia402.FAULT_BIT:
-            raise DriveFault(f"node {self.node_id}: in fault (error code 0x{self.read_at(0x603F):04X}); "
-                             "`axisrig drives set NODE controlword 128` resets it")
+            raise DriveFault(f"node {self.node_id}: in fault (error code 0x{self.read_at(0x603F):04X}); {reset}")
 
     # --- modes, scaling, PDO mapping ----------------------------------------------------------
 
