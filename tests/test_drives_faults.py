@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from drives.config import default_config
-from drives.errors import NodeNotResponding
+from drives.errors import DriveFault, NodeNotResponding
 from drives.rig import Rig
 from drives.stream import StreamOptions
 from planner import State, plan
@@ -56,6 +56,14 @@ def test_a_fault_on_one_drive_stops_every_axis():
         result = rig.stream(moves(rig), StreamOptions(
             on_progress=at_progress(2, lambda: sim.inject(2, "following_error")), **QUIET))
         truths = {n: sim.truth(n) for n in rig.config.node_ids}
+        # no new stream until the fault is reset; then the axes move again
+        home = {1: plan(State(truths[1].theta_rad), State(0.0), rig.config.axis(1).planner_limits,
+                        rig.config.axis(1).model)}
+        with pytest.raises(DriveFault, match="node 2: following error"):
+            rig.stream(home, StreamOptions(**QUIET))
+        rig.drive(2).fault_reset()
+        again = rig.stream(home, StreamOptions(trace_signals=None, **QUIET))
+    assert again.stopped_by is None
     assert result.stopped_by == "node 2: following error (EMCY 0x8611)"
     assert result.cycles < max(t.samples for t in moves(rig).values())     # stopped mid-move
     for node, truth in truths.items():
