@@ -15,7 +15,6 @@ SIGINT quick-stops and disables every axis; what was recorded is kept
 """
 from __future__ import annotations
 
-import bisect
 import math
 import signal
 import sys
@@ -33,6 +32,7 @@ from drives.bus_load import check_bus_load
 from drives.config import DRIVE_CYCLE_S
 from drives.drive import EMCY_TEXT
 from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
+from drives.flow import FlowControl
 from drives.monitor import Monitor, Report
 from drives.setpoints import SETPOINTS_PER_FRAME, AxisSetpoints, axis_setpoints, check_trajectory, stream_cycles
 from drives.sync_clock import Jitter
@@ -198,18 +198,13 @@ class _Streamer:
         self.cycles = cycles
         self.options = options
         self.frames = {node: sp.frames() for node, sp in setpoints.items()}
-        self.total_frames = cycles // SETPOINTS_PER_FRAME
         capacity = min(int(rig.drive(n).read_at(0x2200, 1)) for n in self.nodes)
         target = options.buffer_target_setpoints or self.config.buffer_target_setpoints
         self.target = min(target, capacity - 2 * SETPOINTS_PER_FRAME)
         self.capacity = capacity
         self.settle_cycles = int(round(options.settle_s / DRIVE_CYCLE_S))
-        self.sent_frames = 0
-        self.sent_log: list[tuple[int, int]] = []
-        self.clock_offset = 0
-        self.confirmed_taken = 0
+        self.flow = FlowControl(self.target, capacity, cycles // SETPOINTS_PER_FRAME, DRIVE_CYCLE_S)
         self.consumed = 0
-        self.min_level = self.target
         self.max_gap_s = 0.0
         self.stopped_by: str | None = None
         self.interrupted = threading.Event()
@@ -248,7 +243,7 @@ class _Streamer:
     def _prefill_and_start(self) -> None:
         """Prefill, then RPDO3 'run' to every axis before one and the same SYNC (PROTOCOL.md)."""
         sync, network = self.rig.sync, self.rig.network
-        self._send_frames(min(self.target // SETPOINTS_PER_FRAME, self.total_frames))
+        self._send_frames(self.flow.frames_to_send(taken=0, lagging_drives=False))
         sync.begin_measure()
         if sync.realtime:
             with sync.lock:
@@ -278,9 +273,9 @@ class _Streamer:
         while True:
             self.consumed = self._consumed()
             stalled = drill_cycle is not None and self.consumed >= drill_cycle
-            if self.sent_frames < self.total_frames and not stalled:
+            if self.flow.sent_frames < self.flow.total_frames and not stalled:
                 self._top_up()
-            if self.sent_frames == self.total_frames and not ended:
+            if self.flow.sent_frames == self.flow.total_frames and not ended:
                 for node in self.nodes:
                     self.rig.drive(node).write_at(0x2200, 3, STREAM_END)
                 ended = True
@@ -296,64 +291,37 @@ class _Streamer:
                 sync.send()
 
     def _consumed(self) -> int:
-        """Setpoints the drives have taken since the start SYNC, as the host counts them.
-
-        Lockstep: two per SYNC, exactly. Real time: the drives' clocks since the start
-        SYNC, less what the reports showed they are behind (`clock_offset`).
-        """
+        """Setpoints the drives have taken since the start SYNC, as the host counts them (flow.py)."""
         sync = self.rig.sync
         if sync.realtime:
-            return max(0, self._wall_cycles(time.perf_counter()) - self.clock_offset)
+            return self.flow.clock_cycles(time.perf_counter() - self.started_at)
         cycles_per_sync = int(round(self.config.sync_period_s / DRIVE_CYCLE_S))
         return (sync.count - self.sync0) * cycles_per_sync
 
-    def _wall_cycles(self, at: float) -> int:
-        return int((at - self.started_at) / DRIVE_CYCLE_S)
-
     def _correct_clock(self, reports: list[Report]) -> None:
-        """Real time: re-anchor the host's count of consumed setpoints on a report set.
-
-        At report SYNC s a drive held `buffer_level` of what the host had sent before
-        SYNC s; so it had taken sent - level. The slowest axis counts (never overfill it).
-        """
-        sync = self.rig.sync
+        """Real time: re-anchor the host's count on a report set (it needs the time of its SYNC)."""
+        count = self.sync0 + reports[0].sync
         try:
-            sync_time, _ = sync.sent_at(self.sync0 + reports[0].sync, timeout_s=0.0)
+            sync_time, _ = self.rig.sync.sent_at(count, timeout_s=0.0)
         except TimeoutError:
             return   # too old to place; the next set will do
-        k = bisect.bisect_left(self.sent_log, (self.sync0 + reports[0].sync, -1)) - 1
-        sent_before = self.sent_log[k][1] if k >= 0 else 0
-        taken = min(sent_before - r.buffer_level for r in reports)
-        if taken < self.confirmed_taken:
-            return   # the drives never un-take setpoints: a report placed at the wrong SYNC
-        self.confirmed_taken = taken
-        if min(r.buffer_level for r in reports) > 0:
-            # an empty buffer says only that the drive took all it had, not where its clock is
-            self.clock_offset = self._wall_cycles(sync_time) - taken
+        self.flow.on_report(count, sync_time - self.started_at, [r.buffer_level for r in reports])
 
     def _top_up(self) -> None:
         now = time.perf_counter()
         self.max_gap_s = max(self.max_gap_s, now - self.last_topup)
         self.last_topup = now
-        level = max(0, SETPOINTS_PER_FRAME * self.sent_frames - self.consumed)
-        self.min_level = min(self.min_level, level)
-        wanted = -(-(self.consumed + self.target) // SETPOINTS_PER_FRAME)
-        # never more than a buffer beyond what the drives are known to have taken: a drive
-        # that lags the host's clock (real time) must not overflow and drop setpoints
-        known_taken = self.confirmed_taken if self.rig.sync.realtime else self.consumed
-        room = (known_taken + self.capacity) // SETPOINTS_PER_FRAME
-        n = min(wanted, room, self.total_frames) - self.sent_frames
+        n = self.flow.frames_to_send(self.consumed, lagging_drives=self.rig.sync.realtime)
         if n > 0:
             self._send_frames(n)
 
     def _send_frames(self, n: int) -> None:
         network = self.rig.network
-        for k in range(self.sent_frames, self.sent_frames + n):
+        first = self.flow.sent_frames
+        for k in range(first, first + n):
             for node in self.nodes:
                 network.send_message(0x200 + node, self.frames[node][k])
-        self.sent_frames += n
-        # (SYNC count when sent, setpoints sent so far): what a report at a later SYNC has seen
-        self.sent_log.append((self.rig.sync.count, SETPOINTS_PER_FRAME * self.sent_frames))
+        self.flow.sent_now(n, self.rig.sync.count)
 
     def _pace_lockstep(self) -> None:
         """Stay at most one report period ahead of the drives: wait for the reports due."""
@@ -517,7 +485,7 @@ class _Streamer:
             stopped_by=self.stopped_by,
             realtime=sync.realtime,
             jitter=jitter,
-            min_buffer_level=self.min_level,
+            min_buffer_level=self.target if self.flow.min_level is None else self.flow.min_level,
             buffer_target_setpoints=self.target,
             max_topup_gap_s=self.max_gap_s,
             axes=axes,
@@ -528,7 +496,7 @@ class _Streamer:
         drive = self.rig.drive(node)
         sp = self.setpoints[node]
         streamed = min(self.consumed, self.cycles)
-        sent = SETPOINTS_PER_FRAME * self.sent_frames
+        sent = self.flow.sent
         received, underruns = getattr(self, "counters", {}).get(node, (None, None))
         outcome = AxisOutcome(
             node_id=node,
