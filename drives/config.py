@@ -105,8 +105,8 @@ class RigConfig:
     buffer_target_setpoints: int = 128
     # 0x2200:6: empty-buffer cycles (and SYNC periods without SYNC) a drive tolerates before
     # quick-stopping. A Python host's SYNC thread on a busy shared machine stalls for up to
-    # ~20 ms at times (measured: axisrig stream --sim --realtime), so 30 periods = 24 ms.
-    missed_cycles_allowed: int = 30
+    # ~22 ms at times (bench/stream_realtime.py), so 50 SYNC periods = 40 ms (20 ms of empty buffer).
+    missed_cycles_allowed: int = 50
     timeouts: Timeouts = field(default_factory=Timeouts)
 
     @property

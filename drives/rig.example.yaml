@@ -9,8 +9,8 @@ sync_period_s: 0.0008       # 0x1006: two 0.4 ms drive cycles per SYNC
 monitor_every_syncs: 50     # TPDO reports every 40 ms
 buffer_target_setpoints: 128
 # 0x2200:6: empty cycles / SYNC periods a drive tolerates before it quick-stops. The default
-# 30 covers a Python host's stalls on a busy machine; a real-time host can go down to 3.
-missed_cycles_allowed: 30
+# 50 covers a Python host's stalls on a busy machine; a real-time host can go down to 3.
+missed_cycles_allowed: 50
 timeouts: {sdo_s: 0.5, state_change_s: 1.0, monitor_s: 2.0}   # every wait on the bus ends
 axes:
   - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,
