@@ -60,6 +60,10 @@ class Limits:
     def symmetric(cls, u_max: float, tau_max: float, w_max: float) -> "Limits":
         return cls(u_max, -u_max, tau_max, -tau_max, w_max, -w_max)
 
+    def scale(self, name: str) -> float:
+        """The magnitude a violation of u, tau or w is measured against: max(|min|, |max|)."""
+        return max(abs(getattr(self, name + "_max")), abs(getattr(self, name + "_min")))
+
     def as_array(self) -> np.ndarray:
         """[u_min, u_max, tau_min, tau_max, w_min, w_max], the order the numeric core uses."""
         return np.array([self.u_min, self.u_max, self.tau_min, self.tau_max, self.w_min, self.w_max], dtype=float)

@@ -23,6 +23,7 @@ to 90 %, so every random case is feasible on the grid.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,7 +102,7 @@ def _random_axis(rng):
 
 def _random_state(rng, lim: LimitValues, k: float, c: float, backward: bool) -> AxisState:
     """omega and tau within INSIDE of the limits, recoverable (with the ZOH margin) against INSIDE of w."""
-    inside = lim._replace(w_max=INSIDE * lim.w_max, w_min=INSIDE * lim.w_min)
+    inside = dataclasses.replace(lim, w_max=INSIDE * lim.w_max, w_min=INSIDE * lim.w_min)
     for _ in range(50):
         state = AxisState(0.0, float(rng.uniform(inside.w_min, inside.w_max)),
                           float(rng.uniform(INSIDE * lim.tau_min, INSIDE * lim.tau_max)))
@@ -149,5 +150,5 @@ def random_cases(n: int, seed: int = DEFAULT_SEED, max_samples: float = 400.0) -
         start, finish = start._replace(theta=theta), finish._replace(theta=theta + move)
         if _estimated_samples(start, finish, lim, k, c) <= max_samples:
             cases.append(Case(id=f"random-{seed}-{len(cases)}", start=tuple(start), finish=tuple(finish),
-                              limits=lim._asdict(), inertia=inertia, tau_ext=c))
+                              limits=dataclasses.asdict(lim), inertia=inertia, tau_ext=c))
     return cases

@@ -2,7 +2,8 @@
 
 The references accept tuples, dicts or any object with the planner's attribute
 names (``theta, omega, tau`` for a state; ``u_max, u_min, tau_max, tau_min,
-w_max, w_min`` for limits), so they can check the planner without importing it.
+w_max, w_min`` for limits). They share the planner's data types, never its
+stepping code, so they check the planner independently.
 """
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import math
 from typing import NamedTuple
 
 from planner.errors import PlannerInputError
+from planner.model import Limits
 
 LIMIT_NAMES = ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")
 STATE_NAMES = ("theta", "omega", "tau")
@@ -23,19 +25,8 @@ class AxisState(NamedTuple):
     tau: float
 
 
-class LimitValues(NamedTuple):
-    """u in Nm/s, tau in Nm (motor), w = omega in rad/s (arm); min may differ from -max."""
-
-    u_max: float
-    u_min: float
-    tau_max: float
-    tau_min: float
-    w_max: float
-    w_min: float
-
-    def scale(self, name: str) -> float:
-        """The magnitude a violation of u, tau or w is measured against: max(|min|, |max|)."""
-        return max(abs(getattr(self, name + "_max")), abs(getattr(self, name + "_min")))
+# The limits are the planner's own dataclass (field order u_max, u_min, tau_max, tau_min, w_max, w_min).
+LimitValues = Limits
 
 
 def _floats(value, names: tuple[str, ...], what: str) -> list[float]:

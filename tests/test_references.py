@@ -5,6 +5,7 @@ h = 0.4 ms, rest to rest from 0; 0.0001 / 0.03 / 0.05 rad with u 100 Nm/s,
 tau 0.5 Nm, w 2 rad/s take 12 / 82 / 106 samples, 1 rad with u 2000 Nm/s,
 tau 10 Nm, w 30 rad/s is feasible in 119 samples (ruckig: 47.42 ms).
 """
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -81,7 +82,7 @@ def test_lp_against_ruckig_on_random_cases():
         if lim.u_max == -lim.u_min:
             differences.append(result.samples - profile.samples)
         u_big = max(lim.u_max, -lim.u_min)
-        relaxed = ruckig_profile(case.start, case.finish, lim._replace(u_max=u_big, u_min=-u_big), case.k,
+        relaxed = ruckig_profile(case.start, case.finish, dataclasses.replace(lim, u_max=u_big, u_min=-u_big), case.k,
                                  case.tau_ext, case.h)
         assert result.samples * case.h >= relaxed.duration_s * (1 - 1e-9)
     assert len(differences) >= 8
