@@ -201,7 +201,6 @@ class _Streamer:
         capacity = min(int(rig.drive(n).read_at(0x2200, 1)) for n in self.nodes)
         target = options.buffer_target_setpoints or self.config.buffer_target_setpoints
         self.target = min(target, capacity - 2 * SETPOINTS_PER_FRAME)
-        self.capacity = capacity
         self.settle_cycles = int(round(options.settle_s / DRIVE_CYCLE_S))
         self.flow = FlowControl(self.target, capacity, cycles // SETPOINTS_PER_FRAME, DRIVE_CYCLE_S)
         self.consumed = 0
