@@ -51,12 +51,15 @@ def test_bad_input_is_one_line_exit_2_and_nothing_sent(argv, named, quiet_bus, t
     assert frames(listener) == []
 
 
-def test_config_field_of_the_wrong_type_is_named(tmp_path, capsys):
-    config = tmp_path / "rig.yaml"
-    config.write_text("bus: {bitrate: fast}\naxes:\n  - {node_id: 1}\n")
-    assert main(["drives", "scan", "--config", str(config)]) == 2
-    err = capsys.readouterr().err
-    assert err == "axisrig: config.bus.bitrate = 'fast': must be an integer\n"
+def test_config_field_of_the_wrong_type_is_named(quiet_bus, capsys):
+    config, listener = quiet_bus
+    with open(config) as f:
+        text = f.read()
+    with open(config, "w") as f:
+        f.write(text.replace("{node_id: 1}", "{node_id: 1, gear: 'high'}"))
+    assert main(["stream", "--axis", "1", "--to", "0.05", "--config", config]) == 2
+    assert capsys.readouterr().err == "axisrig: config.axes[0].gear = 'high': must be a finite number\n"
+    assert frames(listener) == []
 
 
 def test_stream_json_and_plot_against_the_simulated_rig(tmp_path, capsys):
