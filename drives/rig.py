@@ -23,6 +23,7 @@ from drives.scaling import Scaling
 from drives.sync_clock import LockstepSync, RealtimeSync
 
 CSP_MODE = 8
+LOCKSTEP_CHUNK_SYNCS = 50
 HEARTBEAT_OPERATIONAL = b"\x05"
 
 
@@ -145,12 +146,20 @@ class Rig:
         return problems
 
     def settle(self, seconds: float) -> None:
-        """Let `seconds` of drive time pass (lockstep: that many SYNCs)."""
+        """Let `seconds` of drive time pass (lockstep: that many SYNCs, in chunks the drives answer).
+
+        Lockstep SYNCs are sent faster than the simulation takes them; an SDO read
+        after every chunk waits for it, so a later SDO request does not time out
+        behind a long queue of SYNCs.
+        """
         if self.realtime:
             time.sleep(seconds)
-        else:
-            for _ in range(int(round(seconds / self.config.sync_period_s))):
-                self.sync.send()
+            return
+        barrier = next(iter(self.drives.values()))
+        for k in range(int(round(seconds / self.config.sync_period_s))):
+            self.sync.send()
+            if (k + 1) % LOCKSTEP_CHUNK_SYNCS == 0:
+                barrier.statusword()
 
     def close(self) -> None:
         """Orderly shutdown: disable every axis, NMT stop, disconnect."""
