@@ -5,7 +5,8 @@
 
 Start-up: connect python-can, check every node answers (an error names the
 one that does not), pre-operational, PDO mapping, mode 8, communication cycle,
-the drives' scaling, operational. Shutdown: disable every axis, NMT stop, disconnect.
+the drives' scaling, operational, the host's heartbeat (real time: the drives
+watch it). Shutdown: disable every axis, NMT stop, disconnect.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from drives.sync_clock import LockstepSync, RealtimeSync
 
 CSP_MODE = 8
 LOCKSTEP_CHUNK_SYNCS = 50
+HOST_HEARTBEAT_PERIODS = 3
 HEARTBEAT_OPERATIONAL = b"\x05"
 
 
@@ -105,10 +107,15 @@ class Rig:
         for drive in self.drives.values():
             drive.nmt("OPERATIONAL")
         self.sync.reset_count()   # the drives' TPDO SYNC counters restarted with the mapping
-        if self.realtime:
-            self.sync.start()
         period = self.config.heartbeat_period_s
         self._heartbeat_task = self.network.send_periodic(0x700 + self.config.host_node_id, HEARTBEAT_OPERATIONAL, period)
+        if self.realtime:
+            self.sync.start()
+            # the drives watch the host: no heartbeat for 3 periods and they stop (0x6007).
+            # Not in lockstep: there the drives' clocks run on SYNC, the host's heartbeat on the wall clock.
+            watch_ms = int(round(HOST_HEARTBEAT_PERIODS * period * 1000))
+            for drive in self.drives.values():
+                drive.write_at(0x1016, 1, (self.config.host_node_id << 16) | watch_ms)
 
     def bus_load(self, axes: int | None = None) -> BusLoad:
         """Worst-case load of a stream to `axes` of the drives (default: all) with this configuration."""
