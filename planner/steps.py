@@ -183,7 +183,8 @@ def frame_limits(limits, m, r):
 def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing):
     """n steps of the push-up policy in frame (m, r) from x0, returned in real coordinates.
 
-    landing: how the velocity limit is approached (see `velocity_peak`).
+    landing: how the velocity limit is approached (see `velocity_peak`); a path that
+    touches it between samples lands on it afterwards.
 
     states[i] is the real state after i frame steps; controls[i] the real u of the
     step between states[i] and states[i+1] (for r = -1 that step runs backward:
@@ -209,7 +210,12 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
             _cruise(states, controls, i, theta, omega, -c, h, k, c, m, su)
             break
         u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
+        accelerating = tau + c > 0.0
         theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
+        if not landing and accelerating and tau + c < 0.0 and omega > w_lo:
+            # touched the limit between samples: from here settle onto it, landing at a sample,
+            # rather than bounce under it
+            landing = True
         states[i + 1, 0] = m * theta
         states[i + 1, 1] = su * omega
         states[i + 1, 2] = m * tau
