@@ -102,7 +102,9 @@ class RigConfig:
     monitor_every_syncs: int = 50
     heartbeat_period_s: float = 0.1
     host_node_id: int = 127
-    buffer_target_setpoints: int = 128
+    # setpoints kept ahead in each drive (capacity 256): 150 = 60 ms rides out the host's stalls
+    # (bench/stream_realtime.py needed up to 112) and leaves room for a report period (40 ms = 100)
+    buffer_target_setpoints: int = 150
     # 0x2200:6: empty-buffer cycles (and SYNC periods without SYNC) a drive tolerates before
     # quick-stopping. A Python host's SYNC thread on a busy shared machine stalls for up to
     # ~22 ms at times (bench/stream_realtime.py), so 50 SYNC periods = 40 ms (20 ms of empty buffer).

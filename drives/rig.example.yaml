@@ -7,7 +7,7 @@ bus:
 # eds: axisrig_drive.eds    # default: the one in drives/
 sync_period_s: 0.0008       # 0x1006: two 0.4 ms drive cycles per SYNC
 monitor_every_syncs: 50     # TPDO reports every 40 ms
-buffer_target_setpoints: 128
+buffer_target_setpoints: 150   # of the drives' 256; 60 ms ahead
 # 0x2200:6: empty cycles / SYNC periods a drive tolerates before it quick-stops. The default
 # 50 covers a Python host's stalls on a busy machine; a real-time host can go down to 3.
 missed_cycles_allowed: 50

@@ -58,5 +58,6 @@ def test_four_axes_for_60_s_of_motion_in_lockstep():
     assert result.bus_load <= 80.0
     # a report set every 50 SYNCs (40 ms) from every axis, the drives' buffers as the host counted them
     assert len(result.reports) >= 4 * int(60.0 / 0.04)
-    assert {r.buffer_level for r in result.reports if r.time_s < 59.0} <= set(range(120, 131))
+    target = rig.config.buffer_target_setpoints
+    assert {r.buffer_level for r in result.reports if r.time_s < 59.0} <= set(range(target - 8, target + 1))
     assert result.max_following_error_rad < 2e-3
