@@ -127,15 +127,16 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
     (one can wait at the finish), so from a lower bound the search jumps by the
     shortfall over the top speed (each extra sample adds at least that much
     distance), bisects, and steps back. Otherwise the counts are scanned upward
-    from 2 (they may have gaps).
+    from the distance over the top speed (they may have gaps).
     """
     search = _Search(x0, finish, h, limits, table)
+    # |omega| never exceeds the top speed, so no fewer samples can cover the distance
+    low = max(2, int(abs(finish[0] - x0[0]) / (max(limits[5], -limits[4]) * h)))
     if not rest_finish:
-        for n in range(2, MAX_SAMPLES):
+        for n in range(low, MAX_SAMPLES):
             if search.feasible(n, False):
                 return n, search
         return None
-    low = 2
     if _at_rest(x0, table, limits):
         low = max(2, samples_lower_bound(x0, finish, h, limits, table))
         search.reserve(int(1.25 * low) + 16)
