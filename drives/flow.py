@@ -4,8 +4,9 @@ The host keeps every buffer near a target depth. It counts what it sent (with
 the SYNC count at the time) and what the drives took: in lockstep exactly two
 per SYNC; in real time the drives' own 0.4 ms clocks since the start SYNC,
 re-anchored on every report set, because a drive's clock may lag the host's.
-It never sends more than a buffer beyond what the reports showed taken, so a
-lagging drive cannot overflow (a full buffer drops setpoints: position lost).
+When the reports stop coming it sends no more than a buffer beyond what they
+showed taken, so a stalled drive cannot overflow (a full buffer drops
+setpoints: position lost).
 All counts are setpoints (drive cycles).
 """
 from __future__ import annotations
@@ -38,16 +39,20 @@ class FlowControl:
         """Real time: drive cycles the drives have run `seconds_since_start` after the start SYNC."""
         return max(0, int(seconds_since_start / self.drive_cycle_s) - self.clock_offset)
 
-    def frames_to_send(self, taken: int, lagging_drives: bool) -> int:
+    def frames_to_send(self, taken: int, reports_overdue: bool = False) -> int:
         """Frames to send now to bring the buffers to the target, given `taken` setpoints consumed.
 
-        `lagging_drives` (real time): cap at a buffer beyond what the reports confirmed.
+        `reports_overdue` (real time: no report set for two report periods): the
+        drives may be stalled, so send no more than a buffer beyond what the last
+        reports confirmed. While reports come the clock is trusted: a drive that
+        is late catches up, and capping on every report's age starves the buffer
+        whenever the reports come a little late.
         """
         if self.sent_frames:   # the level before the prefill is no level
             level = max(0, self.sent - taken)
             self.min_level = level if self.min_level is None else min(self.min_level, level)
         wanted = -(-(taken + self.target) // SETPOINTS_PER_FRAME)
-        known = self.confirmed_taken if lagging_drives else taken
+        known = self.confirmed_taken if reports_overdue else taken
         room = (known + self.capacity) // SETPOINTS_PER_FRAME
         return max(0, min(wanted, room, self.total_frames) - self.sent_frames)
 

@@ -242,7 +242,7 @@ class _Streamer:
     def _prefill_and_start(self) -> None:
         """Prefill, then RPDO3 'run' to every axis before one and the same SYNC (PROTOCOL.md)."""
         sync, network = self.rig.sync, self.rig.network
-        self._send_frames(self.flow.frames_to_send(taken=0, lagging_drives=False))
+        self._send_frames(self.flow.frames_to_send(taken=0))
         sync.begin_measure()
         if sync.realtime:
             with sync.lock:
@@ -310,9 +310,16 @@ class _Streamer:
         now = time.perf_counter()
         self.max_gap_s = max(self.max_gap_s, now - self.last_topup)
         self.last_topup = now
-        n = self.flow.frames_to_send(self.consumed, lagging_drives=self.rig.sync.realtime)
+        n = self.flow.frames_to_send(self.consumed, reports_overdue=self._reports_overdue())
         if n > 0:
             self._send_frames(n)
+
+    def _reports_overdue(self) -> bool:
+        """Real time: no report set for two report periods of SYNCs sent."""
+        if not self.rig.sync.realtime:
+            return False
+        syncs = self.rig.sync.count - self.sync0
+        return syncs - max(self.monitor.last_sync, self.monitor.first_sync) > 2 * self.config.monitor_every_syncs
 
     def _send_frames(self, n: int) -> None:
         network = self.rig.network

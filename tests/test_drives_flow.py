@@ -8,10 +8,10 @@ def books(target=128, capacity=256, total_frames=1000):
 
 def test_lockstep_keeps_the_target_depth_one_frame_per_sync():
     flow = books()
-    flow.sent_now(flow.frames_to_send(taken=0, lagging_drives=False), sync_count=0)   # prefill
+    flow.sent_now(flow.frames_to_send(taken=0), sync_count=0)   # prefill
     assert flow.sent == 128
     for sync in range(1, 6):
-        n = flow.frames_to_send(taken=2 * sync, lagging_drives=False)
+        n = flow.frames_to_send(taken=2 * sync)
         assert n == 1                             # two setpoints taken per SYNC, one frame back
         flow.sent_now(n, sync)
     assert flow.min_level == 126 and flow.sent - 10 == 128
@@ -19,17 +19,19 @@ def test_lockstep_keeps_the_target_depth_one_frame_per_sync():
 
 def test_stream_end_sends_no_more_than_the_trajectory():
     flow = books(total_frames=70)
-    flow.sent_now(flow.frames_to_send(0, False), 0)
-    assert flow.frames_to_send(taken=100, lagging_drives=False) == 70 - 64
+    flow.sent_now(flow.frames_to_send(0), 0)
+    assert flow.frames_to_send(taken=100) == 70 - 64
 
 
-def test_a_lagging_drive_is_never_sent_more_than_a_buffer_beyond_what_it_took():
+def test_a_stalled_drive_is_never_sent_more_than_a_buffer_beyond_what_it_took():
     flow = books()
-    flow.sent_now(flow.frames_to_send(0, True), 0)
+    flow.sent_now(flow.frames_to_send(0), 0)
     flow.on_report(sync_count=50, seconds_since_start=0.04, levels=[128])   # took nothing yet
     assert flow.confirmed_taken == 0
-    # the host's clock says 400 setpoints are gone; the drives confirmed none: cap at a full buffer
-    assert flow.sent_frames + flow.frames_to_send(taken=400, lagging_drives=True) == 256 // 2
+    # the host's clock says 400 setpoints are gone, no report since: cap at a full buffer
+    assert flow.sent_frames + flow.frames_to_send(taken=400, reports_overdue=True) == 256 // 2
+    # while the reports come, the clock is trusted: the target depth ahead of it
+    assert flow.sent_frames + flow.frames_to_send(taken=400) == (400 + 128) // 2
 
 
 def test_reports_re_anchor_the_clock_on_a_drive_that_lags():
