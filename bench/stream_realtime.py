@@ -35,12 +35,13 @@ def main() -> None:
     seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 10.0
     axes = int(sys.argv[3]) if len(sys.argv) > 3 else 1
     print(f"{runs} runs of {seconds:g} s, {axes} axes; load average before: {os.getloadavg()[0]:.2f}")
-    print("run  duration_s  underruns  missed  late  jitter median/p99/max (ms)  top-up gap (ms)  depth needed  stopped_by")
+    print("run  duration_s  underruns  lost  missed  late  jitter median/p99/max (ms)  top-up gap (ms)  depth needed  stopped_by")
     with tempfile.TemporaryDirectory() as out:
         for k in range(runs):
             r = run_once(seconds, axes, out)
             j = r["jitter_ms"]
-            print(f"{k:3d}  {r['duration_s']:10.3f}  {r['underruns']:9d}  {r['missed_cycles']:6d}  {r['late_cycles']:4d}  "
+            print(f"{k:3d}  {r['duration_s']:10.3f}  {r['underruns']:9d}  {r['lost_setpoints']:4d}  "
+                  f"{r['missed_cycles']:6d}  {r['late_cycles']:4d}  "
                   f"{j['median']:7.3f} / {j['p99']:6.3f} / {j['max']:7.3f}      {r['buffer']['max_topup_gap_ms']:8.1f}  "
                   f"{r['buffer']['depth_needed_setpoints']:12d}  {r['stopped_by']}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
