@@ -46,12 +46,17 @@ class Rig:
         self._heartbeat_task = None
 
     @classmethod
-    def open(cls, config: RigConfig, realtime: bool = False, start: bool = True) -> "Rig":
-        """Connect and start up every drive of `config`; `realtime` = SYNC on the wall clock.
+    def open(cls, config: RigConfig, realtime: bool | None = None, start: bool = True) -> "Rig":
+        """Connect and start up every drive of `config`.
 
-        `start=False` only connects (for scanning, reading and writing parameters
-        without touching states, modes and mappings).
+        `realtime`: SYNC on the wall clock. Default: on every bus but python-can's
+        `virtual`, where the simulated drives run in lockstep with the SYNCs sent
+        (a real drive's clock does not wait for the host). `start=False` only
+        connects (for scanning, reading and writing parameters without touching
+        states, modes and mappings).
         """
+        if realtime is None:
+            realtime = config.bus.interface != "virtual"
         network = canopen.Network()
         bus = config.bus
         try:
