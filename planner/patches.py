@@ -22,6 +22,9 @@ BACKWARD_FRAMES = ((-1.0, -1.0, True), (1.0, -1.0, True), (-1.0, -1.0, False), (
 # Patches are kept per combination of forward path, sync sign and backward path,
 # so that the two interpolated patches can be of one kind (close to each other).
 COMBINATIONS = len(FORWARD_FRAMES) * 2 * len(BACKWARD_FRAMES)
+# The sync sign each forward path is patched with: opposite to its push (thesis Eq. 2.73):
+# u_min (index 0) after pushing up, u_max (index 1) after pushing down.
+SYNC_SIGNS = np.array([[0] if frame[0] > 0 else [1] for frame in FORWARD_FRAMES])
 # Which forward path may patch onto which backward path: those of the same approach to the
 # velocity limit (mixed pairs never gave a shorter trajectory on the seeded cases).
 PAIRS = np.array([[FORWARD_FRAMES[i][2] == BACKWARD_FRAMES[j][2] for j in range(len(BACKWARD_FRAMES))]
@@ -122,7 +125,7 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
             x[1] = fwd[fi, p, 1]
             x[2] = fwd[fi, p, 2]
             k, c = k_c_at(x[0], theta0, dtheta, k_table, c_table)
-            for si in range(2):
+            for si in SYNC_SIGNS[fi]:
                 u_sync = u_min if si == 0 else u_max
                 # the torque must still be able to meet a backward sample within [tau_min, tau_max]
                 if u_sync < 0:
