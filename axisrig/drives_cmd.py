@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import logging
 import sys
 import time
 
@@ -49,6 +50,8 @@ def rig_config(args):
 @contextlib.contextmanager
 def open_rig(args, config, realtime: bool = False, start: bool = True):
     """The rig of `config`, behind the simulated drives if --sim (lockstep unless `realtime`)."""
+    # canopen logs an SDO timeout before drives raises it as NodeNotResponding: one line is enough
+    logging.getLogger("canopen").setLevel(logging.CRITICAL)
     with contextlib.ExitStack() as stack:
         if args.sim:
             from sim_bus import SimRig

@@ -86,3 +86,9 @@ def test_scan_get_and_set_on_the_simulated_rig(capsys):
     assert capsys.readouterr().out == "motor_rated_torque = 3000 mNm\n"
     assert main(["drives", "set", "3", "POS_CTRL_KV", "60", "--sim"]) == 0
     assert capsys.readouterr().out == "pos_ctrl_kv = 60\n"
+
+
+def test_a_node_that_does_not_answer_is_one_line_naming_it(quiet_bus, capsys):
+    config, listener = quiet_bus                 # nothing answers on this channel
+    assert main(["stream", "--axis", "1", "--to", "0.05", "--config", config]) == 1
+    assert capsys.readouterr().err == "axisrig: node 1 did not answer the SDO read of device_type within 0.5 s\n"
