@@ -101,8 +101,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     fwd, bwd: (paths, L + 1, 3) real states of the forward and backward paths;
     forward_set, backward_set: the indices of the paths to patch. stop: 0 looks
     at every patch; +1 (-1) returns at the first patch ending at or beyond (at
-    or before) the finish, trying the latest switch first (the p the push
-    paths got furthest by).
+    or before) the finish; +-2 at the first patch at all. Patches are tried
+    latest switch first (the p the push paths got furthest by).
     Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
     hi = np.empty((COMBINATIONS, PATCH_FIELDS))
@@ -163,6 +163,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                             _keep(lo, combo, value, fi, bi, p, q, u_sync, a, b)
                             if stop < 0:
                                 return hi, lo
+                        if stop == 2 or stop == -2:
+                            return hi, lo
     return hi, lo
 
 

@@ -67,9 +67,11 @@ class _Search:
         hi, lo = best_patches(n, self.fwd, self.bwd, forward_set, backward_set, stop, self.finish[0], self.h,
                               self.limits, theta0, dtheta, k_table, c_table, self.tol)
         # a scan that stops early is partial; one that found nothing to stop at looked at everything
-        if stop == 0 or not np.isfinite((hi if stop > 0 else lo)[:, 0]).any():
+        reaching = hi if stop > 0 else lo
+        sought = reaching if abs(stop) == 1 else np.concatenate((hi, lo))
+        if stop == 0 or not np.isfinite(sought[:, 0]).any():
             self.complete[(n, side)] = (hi, lo)
-        else:
+        elif np.isfinite(reaching[:, 0]).any():
             self.first_found[(n, side)] = (hi, lo)
         return hi, lo
 
@@ -92,6 +94,16 @@ class _Search:
         """
         d = self.direction
         above, below = self._patches(n, d, d)
+        reached, short = (above, below) if d > 0 else (below, above)
+        if np.isfinite(reached[:, 0]).any():
+            return True, 0.0
+        return False, float(np.min(np.abs(short[:, 0] - self.finish[0])))
+
+    def estimate(self, n):
+        """(reached, shortfall) from the first patch found, the latest switch tried first: reached
+        is certain, the shortfall an estimate (that patch is usually the furthest one)."""
+        d = self.direction
+        above, below = self._patches(n, d, 2 * d)
         reached, short = (above, below) if d > 0 else (below, above)
         if np.isfinite(reached[:, 0]).any():
             return True, 0.0
@@ -125,9 +137,9 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
 
     Rest finish: whether the finish's side reaches the finish is monotone in n
     (one can wait at the finish), so from a lower bound the search jumps by the
-    shortfall over the top speed (each extra sample adds at least that much
-    distance), bisects, and steps back. Otherwise the counts are scanned upward
-    from the distance over the top speed (they may have gaps).
+    estimated shortfall over the top speed, checks one sample back and bisects
+    if needed. Otherwise the counts are scanned upward from the distance over
+    the top speed (they may have gaps).
     """
     search = _Search(x0, finish, h, limits, table)
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
@@ -138,30 +150,28 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
                 return n, search
         return None
     if _at_rest(x0, table, limits):
-        low = max(2, samples_lower_bound(x0, finish, h, limits, table))
+        low = max(low, samples_lower_bound(x0, finish, h, limits, table))
         search.reserve(int(1.25 * low) + 16)
-    reached, shortfall = search.reaches(low)
+    # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
+    reached, shortfall = search.estimate(low)
     high = low
     while not reached:
         if high > MAX_SAMPLES:
             return None
-        low = high
         speed = search.top_speed(high)
         jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
-        high = low + max(1, int(min(jump, high)) + 1)
-        reached, shortfall = search.reaches(high)
-    # not reached at low (unless high == low), reached at high. The jump usually lands on the
-    # answer, so look one sample back first; else bisect to a short interval and step back.
-    if high - 1 > low and not search.reaches(high - 1)[0]:
-        low = high - 1
-    while high - low > 4:
-        mid = (low + high) // 2
-        if search.reaches(mid)[0]:
-            high = mid
-        else:
-            low = mid
-    while high - 1 > low and search.reaches(high - 1)[0]:
-        high -= 1
+        high += max(1, int(min(jump, high)) + 1)
+        reached, shortfall = search.estimate(high)
+    # The jump usually lands on the answer, so look one sample back first; else bisect
+    # between the lower bound and there.
+    if high > low and search.reaches(high - 1)[0]:
+        short, high = low - 1, high - 1
+        while high - short > 1:
+            mid = (short + high) // 2
+            if search.reaches(mid)[0]:
+                high = mid
+            else:
+                short = mid
     while not search.falls_short(high, True):
         high += 1
         if high > MAX_SAMPLES:
