@@ -88,6 +88,7 @@ class SimRig:
         """Open the bus, boot every drive (boot-up messages), start the simulation thread."""
         self._bus = can.Bus(interface="virtual", channel=self.channel, receive_own_messages=False)
         self._rx: queue.Queue = self._bus.queue
+        self._held = None                # a frame stamped after the cycle being caught up
         for axis, node in enumerate(self.config.node_ids):
             self.drives[node] = SimDrive(node, axis, self.config.axes[node], self.bank, self._send, self._rebuild_routes)
         self._rebuild_routes()
@@ -117,18 +118,37 @@ class SimRig:
             now = time.perf_counter()
             if now >= next_cycle:
                 self.max_late_s = max(self.max_late_s, now - next_cycle)
-                while not self._rx.empty():          # late cycles still see every frame sent before them
-                    self._take(self._rx.get_nowait())
+                # A late cycle sees every frame the bus stamped before its due time, and no
+                # later one: the SYNCs of a late stretch stay between the cycles they came between.
+                self._take_sent_before(time.time() - (now - next_cycle))
                 self._guarded(self._run_cycles, {node: 1 for node in self.drives})
                 next_cycle += pl.CYCLE_S
                 if now - next_cycle > CATCH_UP_LIMIT_S:   # a paused process: skip, and say so
                     self.overruns += 1
                     next_cycle = now
                 continue
-            try:
-                item = self._rx.get(timeout=next_cycle - now)
-            except queue.Empty:
-                continue
+            if self._held is not None:
+                item, self._held = self._held, None
+            else:
+                try:
+                    item = self._rx.get(timeout=next_cycle - now)
+                except queue.Empty:
+                    continue
+            self._take(item)
+
+    def _take_sent_before(self, due_wall_s: float) -> None:
+        """Take the queued frames stamped before due_wall_s (time.time()); hold the first later one."""
+        while True:
+            if self._held is not None:
+                item, self._held = self._held, None
+            else:
+                try:
+                    item = self._rx.get_nowait()
+                except queue.Empty:
+                    return
+            if isinstance(item, can.Message) and item.timestamp > due_wall_s:
+                self._held = item
+                return
             self._take(item)
 
     def _take(self, item) -> None:
