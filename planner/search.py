@@ -84,26 +84,18 @@ class _Search:
             return self.first_found[(n, side)]
         return self._patches(n, side, 0)
 
-    def reaches(self, n):
+    def reaches(self, n, estimate=False):
         """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
         beyond the finish (ahead) / at or before it (behind), and if not by how much it falls short.
 
         The push-up paths bound from above what n samples can reach (thesis
         Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so only
-        the finish's side can reach it. The first patch found will do.
+        the finish's side can reach it. The first patch found will do. estimate:
+        look only at the first patch at all (latest switch first, usually the
+        furthest): a reach is still certain, a shortfall only an estimate.
         """
         d = self.direction
-        above, below = self._patches(n, d, d)
-        reached, short = (above, below) if d > 0 else (below, above)
-        if np.isfinite(reached[:, 0]).any():
-            return True, 0.0
-        return False, float(np.min(np.abs(short[:, 0] - self.finish[0])))
-
-    def estimate(self, n):
-        """(reached, shortfall) from the first patch found, the latest switch tried first: reached
-        is certain, the shortfall an estimate (that patch is usually the furthest one)."""
-        d = self.direction
-        above, below = self._patches(n, d, 2 * d)
+        above, below = self._patches(n, d, 2 * d if estimate else d)
         reached, short = (above, below) if d > 0 else (below, above)
         if np.isfinite(reached[:, 0]).any():
             return True, 0.0
@@ -153,7 +145,7 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
         low = max(low, samples_lower_bound(x0, finish, h, limits, table))
         search.reserve(int(1.25 * low) + 16)
     # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
-    reached, shortfall = search.estimate(low)
+    reached, shortfall = search.reaches(low, estimate=True)
     high = low
     while not reached:
         if high > MAX_SAMPLES:
@@ -161,7 +153,7 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
         speed = search.top_speed(high)
         jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
         high += max(1, int(min(jump, high)) + 1)
-        reached, shortfall = search.estimate(high)
+        reached, shortfall = search.reaches(high, estimate=True)
     # The jump usually lands on the answer, so look one sample back first; else bisect
     # between the lower bound and there.
     if high > low and search.reaches(high - 1)[0]:
