@@ -202,7 +202,10 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     states[0, 2] = x0[2]
     constant = k_table.shape[0] == 1
     for i in range(n):
-        k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
+        # the step holds the parameters of its real start: in a reversed frame that is
+        # where this frame step ends, so the policy looks them up there (one step ahead)
+        ahead = theta + omega * h if r < 0 and not constant else theta
+        k, c = frame_k_c(ahead, m, theta0, dtheta, k_table, c_table)
         if constant and landing and omega == w_hi and abs(tau + c) <= 1e-15 * (t_hi - t_lo):
             # landed on the velocity limit: the policy holds u = 0 from here (cruise), so the
             # remaining samples follow in closed form from this one (zero acceleration exactly,
