@@ -1,13 +1,13 @@
 """A PNG of a stream: commanded against actual position and torque, per axis (from the traces)."""
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from pathlib import Path
 
 import numpy as np
 
 from drives.config import DRIVE_CYCLE_S
+from planner.trajectory import write_whole
 
 
 def plot_stream(result, path: str | Path) -> None:
@@ -37,15 +37,9 @@ def plot_stream(result, path: str | Path) -> None:
     figure.suptitle(f"{result.cycles} cycles, peak following error {result.max_following_error_rad * 1e3:.3f} mrad"
                     + (f"\nstopped by {result.stopped_by}" if result.stopped_by else ""), fontsize=10)
     figure.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".png")
-    os.close(fd)
+    buffer = io.BytesIO()
     try:
-        figure.savefig(temporary, format="png", dpi=100)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+        figure.savefig(buffer, format="png", dpi=100)
     finally:
         plt.close(figure)
+    write_whole(str(path), lambda f: f.write(buffer.getvalue()), binary=True)
