@@ -26,8 +26,9 @@ How it works, and how it extends the thesis so that it is exact on the grid:
    the push-down ones from below (thesis Eqs. 2.53, 2.59, 2.66, 2.67). Starts
    moving away from the finish, finishes the start would overshoot and non-zero
    finish velocities need nothing special: they are patches of the pushing-down
-   paths, or pairs of up and down patches. On 500 seeded random cases N equals
-   the LP discrete optimum in every case (tests/test_planner_random.py).
+   paths, or pairs of up and down patches. N equals the LP discrete optimum on
+   every seeded random case checked (tests/test_planner_random.py, and
+   `axisrig bench plan`).
 
 Varying dynamics (`varying.py`): the paths are simulated with the parameters of
 every step; the two patches are made exact in the model, and the end is
@@ -120,9 +121,9 @@ def _bracket(n, search, finish, h, limits, table, rest_finish, varying, every_si
                 controls[id(refined)] = u
         # Without two exact patches that bracket the finish, the held-parameter
         # ones are interpolated and the end corrected (`correct_end`).
-        if _closest_pair(exact, finish[0]) is not None:
-            candidates = exact
-    pair = _closest_pair(candidates, finish[0])
+        pair = _closest_pair(exact, finish[0]) or _closest_pair(candidates, finish[0])
+    else:
+        pair = _closest_pair(candidates, finish[0])
     if pair is None:
         return None if every_side else _bracket(n, search, finish, h, limits, table, rest_finish, varying, True)
     return (*pair, controls)
