@@ -37,22 +37,15 @@ corrected by a least-norm change spread over all controls.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from planner.patches import BACKWARD_FRAMES, FORWARD_FRAMES, patch_controls
-from planner.search import _at_rest, first_intersection
+from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
+from planner.search import at_rest, first_intersection, patches, problem_of, sized
 from planner.steps import simulate
 from planner.varying import correct_end, refine_patch
 
-
-def _single_step(x0, finish, h, limits, table):
-    """The one control that reaches finish in one sample, if there is one."""
-    theta0, dtheta, k_table, c_table = table
-    u = (finish[2] - x0[2]) / h
-    if not limits[0] <= u <= limits[1]:
-        return None
-    end = simulate(x0, np.array([u]), h, theta0, dtheta, k_table, c_table)[1]
-    scale = np.array([max(1.0, abs(finish[0])), limits[5] - limits[4], limits[3] - limits[2]])
-    return np.array([u]) if np.all(np.abs(end - finish) <= 1e-12 * scale) else None
+# With varying dynamics the search's held parameters can misjudge N by a sample or two.
+VARYING_EXTRA_SAMPLES = 20
 
 
 def lock_to_first(x0, finish, h, limits, table, varying):
@@ -62,112 +55,197 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     table: (theta0, dtheta, k[], c[]) of `AxisModel.dynamics_table`.
     Returns None when no sample count up to MAX_SAMPLES connects them.
     """
-    theta0, dtheta, k_table, c_table = table
-    if np.max(np.abs(x0 - finish)) <= 1e-12:
-        return np.empty(0), 0
-    one = _single_step(x0, finish, h, limits, table)
-    if one is not None:
-        return one, 0
-    rest_finish = _at_rest(finish, table, limits)
-    found = first_intersection(x0, finish, h, limits, table, rest_finish)
-    if found is None:
+    if not varying:
+        u, patch_index = lock_to_first_constant(x0, finish, h, limits, *table)
+        return None if patch_index < 0 else (u, patch_index)
+    problem = problem_of(x0, finish, h, limits, *table)
+    found, u = trivial_controls(problem)
+    if found:
+        return u, 0
+    rest_finish = at_rest(finish, problem)
+    first, search = first_intersection(problem, rest_finish)
+    if first < 0:
         return None
-    n, search = found
-    bracket = _bracket(n, search, finish, h, limits, table, rest_finish, varying)
-    # With varying dynamics the search's held parameters can misjudge N by a sample or two.
-    while bracket is None and varying and n < found[0] + 20:
-        n += 1
-        bracket = _bracket(n, search, finish, h, limits, table, rest_finish, varying)
-    if bracket is None:
-        return None
-    above, below, controls = bracket
-    u_above = _held_controls(n, above, search, controls)
-    u_below = _held_controls(n, below, search, controls)
-    span = above[1][0] - below[1][0]
-    weight = 1.0 if span <= 0 else min(1.0, max(0.0, (finish[0] - below[1][0]) / span))
-    u = weight * u_above + (1.0 - weight) * u_below
-    if varying:
-        u = correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table)
-    return u, int((above if weight >= 0.5 else below)[1][3])
+    for n in range(first, first + VARYING_EXTRA_SAMPLES + 1):
+        search = sized(search, n, problem)
+        pair = _refined_pair(search, n, problem, rest_finish)
+        if pair is not None:
+            (above, u_above), (below, u_below) = pair
+            u, patch_index = blend(above, below, u_above, u_below, finish[0])
+            return correct_end(x0, u, finish, h, *table), patch_index
+    return None
 
 
-def _bracket(n, search, finish, h, limits, table, rest_finish, varying, every_side=False):
-    """(above, below, refined controls): two candidates of n samples whose ends bracket the finish.
-
-    Candidates are the patches of n samples and, for a rest finish, those of
-    n - 1 samples held one sample at the finish (the neighbours of the thesis'
-    two backward paths, Fig. 3.7). With varying dynamics only patches made
-    exact by `refine_patch` count. None when no two bracket the finish.
-    """
-    theta0, dtheta, k_table, c_table = table
-    counts = [n, n - 1] if rest_finish and n > 2 else [n]
-    candidates = []
-    for count in counts:
+@njit(cache=True)
+def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
+    """`lock_to_first` for constant dynamics, as one compiled call; patch index -1 when none is found."""
+    problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
+    found, u = trivial_controls(problem)
+    if found:
+        return u, 0
+    rest_finish = at_rest(finish, problem)
+    n, search = first_intersection(problem, rest_finish)
+    if n < 0:
+        return np.empty(0), -1
+    for every_side in (False, True):
         # For a rest finish the patch that first reached the finish in n samples and those of
         # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.
-        quick = rest_finish and count == n and not varying and not every_side
-        patches = np.concatenate(search.patches(count, every_side, first_found=quick))
-        candidates += [(count, patch) for patch in patches[np.isfinite(patches[:, 0])]]
-    controls = {}
-    if varying:
-        exact = []
-        for count, patch in candidates:
-            m_back, _, landing = BACKWARD_FRAMES[int(patch[2])]
-            refined = patch.copy()
-            ok, refined[0], u = refine_patch(count, refined, search.fwd, search.fwd_u, finish, m_back, landing,
-                                             h, limits, theta0, dtheta, k_table, c_table)
+        rows = candidates(search, n, problem, rest_finish, not every_side, every_side)
+        above, below = closest_pair(rows, finish[0])
+        if above >= 0:
+            return blend(rows[above], rows[below], held_controls(n, rows[above], search),
+                         held_controls(n, rows[below], search), finish[0])
+    return np.empty(0), -1
+
+
+@njit(cache=True)
+def trivial_controls(problem):
+    """(found, u) for a finish equal to the start (no control) or reached by one control."""
+    x0, finish, h, limits, theta0, dtheta, k_table, c_table = problem[:8]
+    if np.max(np.abs(x0 - finish)) <= 1e-12:
+        return True, np.empty(0)
+    u = np.array([(finish[2] - x0[2]) / h])
+    if not limits[0] <= u[0] <= limits[1]:
+        return False, u
+    end = simulate(x0, u, h, theta0, dtheta, k_table, c_table)[1]
+    scale = np.array([max(1.0, abs(finish[0])), limits[5] - limits[4], limits[3] - limits[2]])
+    return bool(np.all(np.abs(end - finish) <= 1e-12 * scale)), u
+
+
+@njit(cache=True)
+def candidates(search, n, problem, rest_finish, first_found, every_side):
+    """Rows [count, patch...] of the patches that may bracket the finish in n samples.
+
+    The patches of n samples and, for a rest finish, those of n - 1 samples held
+    one sample at the finish (the neighbours of the thesis' two backward paths,
+    Fig. 3.7). first_found: for the n samples, the search's early-stopped scan
+    will do if there is one (its patch reaches the finish, not necessarily the
+    nearest). every_side: the patches of both sides, not only the finish's.
+    """
+    side = 0 if every_side else (1 if problem[1][0] >= problem[0][0] else -1)
+    rows = np.empty((4 * COMBINATIONS, 1 + PATCH_FIELDS))
+    found = 0
+    for count in (n, n - 1):
+        if count == n - 1 and not (rest_finish and n > 2):
+            continue
+        key = (count, side)
+        if first_found and rest_finish and count == n and key in search[6]:
+            hi, lo = search[6][key]
+        else:
+            hi, lo = patches(search, count, side, 0, problem)
+        for table in (hi, lo):
+            for i in range(table.shape[0]):
+                if np.isfinite(table[i, 0]):
+                    rows[found, 0] = count
+                    rows[found, 1:] = table[i]
+                    found += 1
+    return rows[:found]
+
+
+@njit(cache=True)
+def closest_pair(rows, theta_finish):
+    """Indices of the rows ending just above and just below the finish, of one kind where possible; -1, -1: none.
+
+    Kind: the same forward path, sync sign and backward path. Between kinds,
+    paths that land on the velocity limit (thesis Eq. 3.12) are preferred to
+    those that touch it between samples (their cruise is flat), then the
+    smaller gap. Without a kind on both sides: the nearest above and below.
+    """
+    n_back = BACKWARD_FRAMES.shape[0]
+    above = np.full(COMBINATIONS, -1)
+    below = np.full(COMBINATIONS, -1)
+    for i in range(rows.shape[0]):
+        value = rows[i, 1]
+        kind = (int(rows[i, 2]) * 2 + (1 if rows[i, 6] > 0 else 0)) * n_back + int(rows[i, 3])
+        if value >= theta_finish and (above[kind] < 0 or value < rows[above[kind], 1]):
+            above[kind] = i
+        if value <= theta_finish and (below[kind] < 0 or value > rows[below[kind], 1]):
+            below[kind] = i
+    best = -1
+    for kind in range(COMBINATIONS):
+        if above[kind] >= 0 and below[kind] >= 0 and (best < 0 or _preferred(kind, best, rows, above, below)):
+            best = kind
+    if best >= 0:
+        return above[best], below[best]
+    nearest_above = -1
+    nearest_below = -1
+    for kind in range(COMBINATIONS):
+        if above[kind] >= 0 and (nearest_above < 0 or rows[above[kind], 1] < rows[nearest_above, 1]):
+            nearest_above = above[kind]
+        if below[kind] >= 0 and (nearest_below < 0 or rows[below[kind], 1] > rows[nearest_below, 1]):
+            nearest_below = below[kind]
+    if nearest_above < 0 or nearest_below < 0:
+        return -1, -1
+    return nearest_above, nearest_below
+
+
+@njit(cache=True)
+def _preferred(kind, other, rows, above, below):
+    """kind before other: landing paths first, then the smaller gap, then the lower path indices."""
+    n_back = BACKWARD_FRAMES.shape[0]
+    keys = np.empty((2, 5))
+    for row, k in enumerate((kind, other)):
+        fi = k // (2 * n_back)
+        bi = k % n_back
+        lands = FORWARD_FRAMES[fi, 2] > 0 and BACKWARD_FRAMES[bi, 2] > 0
+        keys[row, 0] = 0.0 if lands else 1.0
+        keys[row, 1] = rows[above[k], 1] - rows[below[k], 1]
+        keys[row, 2] = fi
+        keys[row, 3] = bi
+        keys[row, 4] = (k // n_back) % 2
+    for i in range(5):
+        if keys[0, i] != keys[1, i]:
+            return keys[0, i] < keys[1, i]
+    return False
+
+
+@njit(cache=True)
+def held_controls(n, row, search):
+    """n controls of a candidate row, held at the finish (u = 0) after its own count."""
+    count = int(row[0])
+    u = np.zeros(n)
+    u[:count] = patch_controls(count, row[1:], search[1], search[3])
+    return u
+
+
+@njit(cache=True)
+def blend(above, below, u_above, u_below, theta_finish):
+    """(u, patch index): the interpolation of two candidates' controls that ends on the finish.
+
+    The axis is linear between two trajectories from the same start that end
+    with the same velocity and torque, so the factor is the position's.
+    """
+    span = above[1] - below[1]
+    weight = 1.0 if span <= 0 else min(1.0, max(0.0, (theta_finish - below[1]) / span))
+    u = weight * u_above + (1.0 - weight) * u_below
+    return u, int((above if weight >= 0.5 else below)[4])
+
+
+def _refined_pair(search, n, problem, rest_finish):
+    """((row, u), (row, u)) above and below the finish of n samples, varying dynamics; None if none.
+
+    Only patches made exact by `refine_patch` count where two of them bracket
+    the finish; else the held-parameter ones are interpolated and the end
+    corrected (`correct_end`). Patches of both sides are tried last.
+    """
+    finish, h, limits, theta0, dtheta, k_table, c_table = problem[1:8]
+    for every_side in (False, True):
+        rows = candidates(search, n, problem, rest_finish, False, every_side)
+        exact, exact_u = [], []
+        for row in rows:
+            frame = BACKWARD_FRAMES[int(row[3])]
+            refined = row.copy()
+            ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search[0], search[1], finish, frame[0],
+                                             frame[2] > 0, h, limits, theta0, dtheta, k_table, c_table)
             if ok:
-                exact.append((count, refined))
-                controls[id(refined)] = u
-        # Without two exact patches that bracket the finish, the held-parameter
-        # ones are interpolated and the end corrected (`correct_end`).
-        pair = _closest_pair(exact, finish[0]) or _closest_pair(candidates, finish[0])
-    else:
-        pair = _closest_pair(candidates, finish[0])
-    if pair is None:
-        return None if every_side else _bracket(n, search, finish, h, limits, table, rest_finish, varying, True)
-    return (*pair, controls)
-
-
-def _closest_pair(candidates, theta_finish):
-    """The candidates ending just above and just below the finish, of one kind where possible.
-
-    Kind: the same forward path, sync sign and backward path (patch fields 1, 2, 5).
-    Between kinds, paths that land on the velocity limit (thesis Eq. 3.12) are
-    preferred to those that touch it between samples (their cruise is flat),
-    then the smaller gap.
-    """
-    nearest_above, nearest_below = {}, {}
-    for candidate in candidates:
-        patch = candidate[1]
-        kind = (patch[1], patch[2], np.sign(patch[5]))
-        if patch[0] >= theta_finish and (kind not in nearest_above or patch[0] < nearest_above[kind][1][0]):
-            nearest_above[kind] = candidate
-        if patch[0] <= theta_finish and (kind not in nearest_below or patch[0] > nearest_below[kind][1][0]):
-            nearest_below[kind] = candidate
-    if not nearest_above or not nearest_below:
-        return None
-
-    def lands(kind):
-        return FORWARD_FRAMES[int(kind[0])][2] and BACKWARD_FRAMES[int(kind[1])][2]
-
-    pairs = [(not lands(kind), nearest_above[kind][1][0] - nearest_below[kind][1][0], kind)
-             for kind in nearest_above if kind in nearest_below]
-    if pairs:
-        kind = min(pairs)[2]
-        return nearest_above[kind], nearest_below[kind]
-    above = min(nearest_above.values(), key=lambda candidate: candidate[1][0])
-    below = max(nearest_below.values(), key=lambda candidate: candidate[1][0])
-    return above, below
-
-
-def _held_controls(n, candidate, search, refined):
-    """n controls of a (count, patch) candidate, held at the finish (u = 0) after its own count.
-
-    refined: controls of patches made exact by `refine_patch`, by id of the patch.
-    """
-    count, patch = candidate
-    u = refined.get(id(patch))
-    if u is None:
-        u = patch_controls(count, patch, search.fwd_u, search.bwd_u)
-    return np.concatenate([u, np.zeros(n - count)])
+                exact.append(refined)
+                exact_u.append(np.concatenate([u, np.zeros(n - len(u))]))
+        if exact:
+            above, below = closest_pair(np.array(exact), finish[0])
+            if above >= 0:
+                return (exact[above], exact_u[above]), (exact[below], exact_u[below])
+        above, below = closest_pair(rows, finish[0])
+        if above >= 0:
+            return ((rows[above], held_controls(n, rows[above], search)),
+                    (rows[below], held_controls(n, rows[below], search)))
+    return None

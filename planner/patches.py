@@ -17,8 +17,9 @@ from planner.steps import k_c_at
 from planner.sync import join_window
 
 PATCH_FIELDS = 8
-FORWARD_FRAMES = ((1.0, 1.0, True), (-1.0, 1.0, True), (1.0, 1.0, False), (-1.0, 1.0, False))
-BACKWARD_FRAMES = ((-1.0, -1.0, True), (1.0, -1.0, True), (-1.0, -1.0, False), (1.0, -1.0, False))
+# Rows (m, r, landing: 1 lands on the velocity limit at a sample, 0 touches it between samples).
+FORWARD_FRAMES = np.array([(1.0, 1.0, 1.0), (-1.0, 1.0, 1.0), (1.0, 1.0, 0.0), (-1.0, 1.0, 0.0)])
+BACKWARD_FRAMES = np.array([(-1.0, -1.0, 1.0), (1.0, -1.0, 1.0), (-1.0, -1.0, 0.0), (1.0, -1.0, 0.0)])
 # Patches are kept per combination of forward path, sync sign and backward path,
 # so that the two interpolated patches can be of one kind (close to each other).
 COMBINATIONS = len(FORWARD_FRAMES) * 2 * len(BACKWARD_FRAMES)
@@ -35,10 +36,6 @@ UP_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0]
 DOWN_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] > 0])
 ALL_FORWARD = np.arange(len(FORWARD_FRAMES))
 ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
-
-
-# Each side's push paths: (forward indices, backward indices).
-SIDES = {1: (UP_FORWARD, UP_BACKWARD), -1: (DOWN_FORWARD, DOWN_BACKWARD)}
 
 
 

@@ -1,131 +1,202 @@
-"""The least sample count at which patches of the forward and backward paths bracket the finish."""
+"""The least sample count at which patches of the forward and backward paths bracket the finish.
+
+The whole search is compiled (numba), so that planning one axis is one call.
+Its state is a tuple, `search`:
+
+    (fwd, fwd_u, bwd, bwd_u, done, complete, first_found)
+
+fwd, bwd: (paths, L + 1, 3) real states of the forward and backward push paths
+(`steps.push_path`, frames of `patches.py`), fwd_u, bwd_u their controls (paths, L);
+done: which side's paths are computed ([0] up, [1] down); complete: patch scans
+(`patches.best_patches`) that looked at every patch, by (N, side); first_found:
+scans that stopped at the first patch they sought. The side of the finish (up
+when it lies ahead) is the one whose paths must reach it; the other side's
+paths are computed only if the finish's own paths cannot also end short of it.
+
+The problem is a tuple too: (x0, finish, h, limits, theta0, dtheta, k[], c[], tol),
+states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min, tau_max,
+w_min, w_max] (Nm/s, Nm, rad/s), the dynamics table of `AxisModel.dynamics_table`,
+and tol (rad), the rounding within which a patch ends on the finish.
+"""
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, FORWARD_FRAMES, SIDES,
-                             best_patches)
+import numpy as np
+from numba import njit, types
+from numba.typed import Dict
+
+from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, DOWN_BACKWARD, DOWN_FORWARD,
+                             FORWARD_FRAMES, UP_BACKWARD, UP_FORWARD, best_patches)
 from planner.steps import k_c_at, push_path
 
 MAX_SAMPLES = 2_000_000
+_SCAN_KEY = types.UniTuple(types.int64, 2)
+_SCAN = types.UniTuple(types.float64[:, ::1], 2)
 
 
-class _Search:
-    """The forward and backward paths, computed per side as needed and grown with the sample count.
+@njit(cache=True)
+def problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
+    """The problem tuple, with the rounding tolerance of its positions."""
+    tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
+    return x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol
 
-    The side of the finish (up when it lies ahead) is the one whose paths must
-    reach it; the other side's paths are computed only if the finish's own
-    paths cannot also end short of it.
+
+@njit(cache=True)
+def new_search(length):
+    """A search with room for paths of length samples and nothing computed yet."""
+    return _allocated(length, np.zeros(2, dtype=np.bool_), Dict.empty(_SCAN_KEY, _SCAN),
+                      Dict.empty(_SCAN_KEY, _SCAN))
+
+
+@njit(cache=True)
+def _allocated(length, done, complete, first_found):
+    return (np.zeros((FORWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((FORWARD_FRAMES.shape[0], length)),
+            np.zeros((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((BACKWARD_FRAMES.shape[0], length)),
+            done, complete, first_found)
+
+
+@njit(cache=True)
+def sized(search, n, problem):
+    """The search with paths of at least n samples: grown by doubling, computed sides recomputed."""
+    length = search[0].shape[1] - 1
+    if n <= length:
+        return search
+    done = search[4].copy()
+    grown = _allocated(max(2 * length, n, 64), np.zeros(2, dtype=np.bool_), search[5], search[6])
+    for index in range(2):
+        if done[index]:
+            _compute_side(grown, 1 - 2 * index, problem)
+    return grown
+
+
+@njit(cache=True)
+def side_sets(side):
+    """(forward, backward) path indices of a side: +1 up, -1 down, 0 both."""
+    if side > 0:
+        return UP_FORWARD, UP_BACKWARD
+    if side < 0:
+        return DOWN_FORWARD, DOWN_BACKWARD
+    return ALL_FORWARD, ALL_BACKWARD
+
+
+@njit(cache=True)
+def _compute_side(search, side, problem):
+    """Push paths of the side(s) not yet computed, over the paths' whole length."""
+    fwd, fwd_u, bwd, bwd_u, done = search[0], search[1], search[2], search[3], search[4]
+    x0, finish, h, limits, theta0, dtheta, k_table, c_table = problem[:8]
+    length = fwd_u.shape[1]
+    for index in range(2):
+        if done[index] or (side != 0 and side != 1 - 2 * index):
+            continue
+        forward_set, backward_set = side_sets(1 - 2 * index)
+        for i in forward_set:
+            frame = FORWARD_FRAMES[i]
+            fwd[i], fwd_u[i] = push_path(x0, length, frame[0], frame[1], h, limits, theta0, dtheta,
+                                         k_table, c_table, frame[2] > 0)
+        for i in backward_set:
+            frame = BACKWARD_FRAMES[i]
+            bwd[i], bwd_u[i] = push_path(finish, length, frame[0], frame[1], h, limits, theta0, dtheta,
+                                         k_table, c_table, frame[2] > 0)
+        done[index] = True
+
+
+@njit(cache=True)
+def _any_finite(table):
+    for i in range(table.shape[0]):
+        if math.isfinite(table[i, 0]):
+            return True
+    return False
+
+
+@njit(cache=True)
+def patches(search, n, side, stop, problem):
+    """(hi, lo) of `best_patches` for n samples on a side, from the scans made if one will do.
+
+    The paths must be sized for n (`sized`).
     """
-
-    def __init__(self, x0, finish, h, limits, table):
-        self.x0, self.finish, self.h, self.limits, self.table = x0, finish, h, limits, table
-        self.tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
-        self.direction = 1 if finish[0] >= x0[0] else -1
-        self.length = 0
-        self.done = set()
-        self.complete = {}      # (n, side) -> (hi, lo) of a scan that looked at every patch
-        self.first_found = {}   # (n, side) -> (hi, lo) of a scan that stopped at the first patch it sought
-
-    def reserve(self, n):
-        """Size the paths for n samples now (they are grown by doubling otherwise)."""
-        if n > self.length:
-            self._allocate(n)
-
-    def _allocate(self, length):
-        self.length = length
-        self.done = set()
-        self.fwd = np.zeros((len(FORWARD_FRAMES), length + 1, 3))
-        self.fwd_u = np.zeros((len(FORWARD_FRAMES), length))
-        self.bwd = np.zeros((len(BACKWARD_FRAMES), length + 1, 3))
-        self.bwd_u = np.zeros((len(BACKWARD_FRAMES), length))
-
-    def _ensure(self, n, sides):
-        if n > self.length:
-            done = self.done
-            self._allocate(max(2 * self.length, n, 64))
-            sides = sides | done
-        theta0, dtheta, k_table, c_table = self.table
-        for side in sides - self.done:
-            forward_set, backward_set = SIDES[side]
-            for i in forward_set:
-                m, r, landing = FORWARD_FRAMES[i]
-                self.fwd[i], self.fwd_u[i] = push_path(self.x0, self.length, m, r, self.h, self.limits,
-                                                       theta0, dtheta, k_table, c_table, landing)
-            for i in backward_set:
-                m, r, landing = BACKWARD_FRAMES[i]
-                self.bwd[i], self.bwd_u[i] = push_path(self.finish, self.length, m, r, self.h, self.limits,
-                                                       theta0, dtheta, k_table, c_table, landing)
-            self.done.add(side)
-
-    def _patches(self, n, side, stop):
-        if (n, side) in self.complete:
-            return self.complete[(n, side)]
-        forward_set, backward_set = SIDES[side] if side else (ALL_FORWARD, ALL_BACKWARD)
-        self._ensure(n, {side} if side else {1, -1})
-        theta0, dtheta, k_table, c_table = self.table
-        hi, lo = best_patches(n, self.fwd, self.bwd, forward_set, backward_set, stop, self.finish[0], self.h,
-                              self.limits, theta0, dtheta, k_table, c_table, self.tol)
-        # a scan that stops early is partial; one that found nothing to stop at looked at everything
-        reaching = hi if stop > 0 else lo
-        sought = reaching if abs(stop) == 1 else np.concatenate((hi, lo))
-        if stop == 0 or not np.isfinite(sought[:, 0]).any():
-            self.complete[(n, side)] = (hi, lo)
-        elif np.isfinite(reaching[:, 0]).any():
-            self.first_found[(n, side)] = (hi, lo)
-        return hi, lo
-
-    def patches(self, n, every_side=False, first_found=False):
-        """The best patches of n samples per combination, from above and below the finish:
-        of the finish's side, or of every side; first_found: the search's own early-stopped
-        scan will do if there is one (its patch reaches the finish, not necessarily the nearest)."""
-        side = 0 if every_side else self.direction
-        if first_found and (n, side) in self.first_found:
-            return self.first_found[(n, side)]
-        return self._patches(n, side, 0)
-
-    def reaches(self, n, estimate=False):
-        """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
-        beyond the finish (ahead) / at or before it (behind), and if not by how much it falls short.
-
-        The push-up paths bound from above what n samples can reach (thesis
-        Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so only
-        the finish's side can reach it. The first patch found will do. estimate:
-        look only at the first patch at all (latest switch first, usually the
-        furthest): a reach is still certain, a shortfall only an estimate.
-        """
-        d = self.direction
-        above, below = self._patches(n, d, 2 * d if estimate else d)
-        reached, short = (above, below) if d > 0 else (below, above)
-        if np.isfinite(reached[:, 0]).any():
-            return True, 0.0
-        return False, float(np.min(np.abs(short[:, 0] - self.finish[0])))
-
-    def falls_short(self, n, rest_finish):
-        """Some trajectory of n samples ends on the near side of the finish: a patch of either
-        side, or for a rest finish a patch of n - 1 samples held one sample at the finish."""
-        d = self.direction
-        for count in ((n - 1, n) if rest_finish else (n,)):
-            for side in (d, -d):
-                if count < 2 or (count == n - 1 and side != d):
-                    continue
-                above, below = self._patches(count, side, -d)
-                if np.isfinite((below if d > 0 else above)[:, 0]).any():
-                    return True
-        return False
-
-    def feasible(self, n, rest_finish):
-        """Some patch of n samples ends at or beyond the finish and some at or before it."""
-        return self.reaches(n)[0] and self.falls_short(n, rest_finish)
-
-    def top_speed(self, n):
-        """The largest |omega| on the finish side's forward paths' first n samples (rad/s)."""
-        self._ensure(n, {self.direction})
-        return float(np.max(np.abs(self.fwd[SIDES[self.direction][0], : n + 1, 1])))
+    key = (n, side)
+    if key in search[5]:
+        return search[5][key]
+    _compute_side(search, side, problem)
+    forward_set, backward_set = side_sets(side)
+    x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol = problem
+    hi, lo = best_patches(n, search[0], search[2], forward_set, backward_set, stop, finish[0], h, limits,
+                          theta0, dtheta, k_table, c_table, tol)
+    # a scan that stops early is partial; one that found nothing to stop at looked at everything
+    reaching = hi if stop > 0 else lo
+    sought = _any_finite(reaching) if abs(stop) == 1 else _any_finite(hi) or _any_finite(lo)
+    if stop == 0 or not sought:
+        search[5][key] = (hi, lo)
+    elif _any_finite(reaching):
+        search[6][key] = (hi, lo)
+    return hi, lo
 
 
-def first_intersection(x0, finish, h, limits, table, rest_finish):
-    """(n, search): the least sample count whose patches bracket the finish position.
+@njit(cache=True)
+def _direction(problem):
+    return 1 if problem[1][0] >= problem[0][0] else -1
+
+
+@njit(cache=True)
+def reaches(search, n, estimate, problem):
+    """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
+    beyond the finish (ahead) / at or before it (behind), and if not by how much it falls short (rad).
+
+    The push-up paths bound from above what n samples can reach (thesis
+    Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so only
+    the finish's side can reach it. The first patch found will do. estimate:
+    look only at the first patch at all (latest switch first, usually the
+    furthest): a reach is still certain, a shortfall only an estimate.
+    """
+    d = _direction(problem)
+    above, below = patches(search, n, d, 2 * d if estimate else d, problem)
+    reached, short = (above, below) if d > 0 else (below, above)
+    if _any_finite(reached):
+        return True, 0.0
+    return False, np.min(np.abs(short[:, 0] - problem[1][0]))
+
+
+@njit(cache=True)
+def falls_short(search, n, rest_finish, problem):
+    """Some trajectory of n samples ends on the near side of the finish: a patch of either
+    side, or for a rest finish a patch of n - 1 samples held one sample at the finish."""
+    d = _direction(problem)
+    for count in (n - 1, n):
+        if count == n - 1 and not rest_finish:
+            continue
+        for side in (d, -d):
+            if count < 2 or (count == n - 1 and side != d):
+                continue
+            above, below = patches(search, count, side, -d, problem)
+            if _any_finite(below if d > 0 else above):
+                return True
+    return False
+
+
+@njit(cache=True)
+def _top_speed(search, n, problem):
+    """The largest |omega| (rad/s) on the finish side's forward paths' first n samples."""
+    d = _direction(problem)
+    _compute_side(search, d, problem)
+    top = 0.0
+    for i in side_sets(d)[0]:
+        for s in range(n + 1):
+            top = max(top, abs(search[0][i, s, 1]))
+    return top
+
+
+@njit(cache=True)
+def at_rest(x, problem):
+    """No velocity and no acceleration (within rounding of the torque range)."""
+    limits, theta0, dtheta, k_table, c_table = problem[3:8]
+    _, c = k_c_at(x[0], theta0, dtheta, k_table, c_table)
+    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (limits[3] - limits[2])
+
+
+@njit(cache=True)
+def first_intersection(problem, rest_finish):
+    """(n, search): the least sample count whose patches bracket the finish position (n = -1: none).
 
     Rest finish: whether the finish's side reaches the finish is monotone in n
     (one can wait at the finish), so from a lower bound the search jumps by the
@@ -133,69 +204,66 @@ def first_intersection(x0, finish, h, limits, table, rest_finish):
     if needed. Otherwise the counts are scanned upward from the distance over
     the top speed (they may have gaps).
     """
-    search = _Search(x0, finish, h, limits, table)
+    x0, finish, h, limits = problem[:4]
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
     low = max(2, int(abs(finish[0] - x0[0]) / (max(limits[5], -limits[4]) * h)))
     if not rest_finish:
+        search = new_search(64)
         for n in range(low, MAX_SAMPLES):
-            if search.feasible(n, False):
+            search = sized(search, n, problem)
+            if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
                 return n, search
-        return None
-    if _at_rest(x0, table, limits):
-        low = max(low, samples_lower_bound(x0, finish, h, limits, table))
-        search.reserve(int(1.25 * low) + 16)
+        return -1, search
+    if at_rest(x0, problem):
+        low = max(low, samples_lower_bound(x0, finish, h, limits, problem[6], problem[7]))
+    search = new_search(max(64, int(1.25 * low) + 16))
     # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
-    reached, shortfall = search.reaches(low, estimate=True)
+    reached, shortfall = reaches(search, low, True, problem)
     high = low
     while not reached:
         if high > MAX_SAMPLES:
-            return None
-        speed = search.top_speed(high)
-        jump = shortfall / (speed * h) if speed > 0 and np.isfinite(shortfall) else high
+            return -1, search
+        search = sized(search, high, problem)
+        speed = _top_speed(search, high, problem)
+        jump = shortfall / (speed * h) if speed > 0 and math.isfinite(shortfall) else high
         high += max(1, int(min(jump, high)) + 1)
-        reached, shortfall = search.reaches(high, estimate=True)
+        search = sized(search, high, problem)
+        reached, shortfall = reaches(search, high, True, problem)
     # The jump usually lands on the answer, so look one sample back first; else bisect
     # between the lower bound and there.
-    if high > low and search.reaches(high - 1)[0]:
+    if high > low and reaches(search, high - 1, False, problem)[0]:
         short, high = low - 1, high - 1
         while high - short > 1:
             mid = (short + high) // 2
-            if search.reaches(mid)[0]:
+            if reaches(search, mid, False, problem)[0]:
                 high = mid
             else:
                 short = mid
-    while not search.falls_short(high, True):
+    while not falls_short(search, high, True, problem):
         high += 1
         if high > MAX_SAMPLES:
-            return None
+            return -1, search
+        search = sized(search, high, problem)
     return high, search
 
 
-def _at_rest(x, table, limits):
-    """No velocity and no acceleration (within rounding of the torque range)."""
-    theta0, dtheta, k_table, c_table = table
-    _, c = k_c_at(x[0], theta0, dtheta, k_table, c_table)
-    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (limits[3] - limits[2])
-
-
-def samples_lower_bound(x0, finish, h, limits, table):
+@njit(cache=True)
+def samples_lower_bound(x0, finish, h, limits, k_table, c_table):
     """Samples no rest-to-rest move of this distance can beat (continuous time, the larger limits).
 
     Two bounds: the double integrator with the acceleration and velocity limits,
     and the triple integrator with the jerk limit alone (distance J T^3 / 32).
     """
-    theta0, dtheta, k_table, c_table = table
     distance = abs(finish[0] - x0[0])
     if distance == 0.0:
         return 0
     k = k_table.max()
-    c_low, c_high = c_table.min(), c_table.max()
-    accel = k * max(limits[3] + c_high, -(limits[2] + c_low))
+    accel = k * max(limits[3] + c_table.max(), -(limits[2] + c_table.min()))
     speed = max(limits[5], -limits[4])
     jerk = k * max(limits[1], -limits[0])
     if distance >= speed * speed / accel:
         time_accel = 2.0 * speed / accel + (distance - speed * speed / accel) / speed
     else:
-        time_accel = 2.0 * np.sqrt(distance / accel)
+        time_accel = 2.0 * math.sqrt(distance / accel)
     time_jerk = (32.0 * distance / jerk) ** (1.0 / 3.0)
     return int(max(time_accel, time_jerk) / h)

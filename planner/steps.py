@@ -124,10 +124,27 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     if velocity_peak(omega, tau, bottom, h, k, c, u_lo, tau_lo, landing) > w_hi:
         return bottom
     u = _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing)
-    if bottom <= u <= top and velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
-        return u
-    lo = bottom
-    hi = top
+    if u != u:
+        return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, bottom, top)
+    # the closed-form root is off by rounding: bracket it within a few ulps, then bisect there
+    u = min(max(u, bottom), top)
+    step = 4e-16 * max(abs(u_lo), u_hi)
+    if velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
+        lo, hi = u, min(u + step, top)
+        while hi < top and velocity_peak(omega, tau, hi, h, k, c, u_lo, tau_lo, landing) <= w_hi:
+            lo, step = hi, 4.0 * step
+            hi = min(u + step, top)
+    else:
+        lo, hi = max(u - step, bottom), u
+        while lo > bottom and velocity_peak(omega, tau, lo, h, k, c, u_lo, tau_lo, landing) > w_hi:
+            hi, step = lo, 4.0 * step
+            lo = max(u - step, bottom)
+    return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi)
+
+
+@njit(cache=True)
+def _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi):
+    """Bisection for the largest u in [lo, hi] whose braking peaks at or below w_hi (peak(lo) <= w_hi)."""
     for _ in range(80):
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
@@ -153,7 +170,8 @@ def _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing):
             if math.floor(s1 / brake) == n:
                 return (s1 - s0) / h
         return math.nan
-    # crossing within one full step: omega + k h (s0 + s1) / 2 + k s1^2 / (2 |u_lo|) = w_hi
+    # crossing: whole steps of u_lo and the crossing step braked at u_lo too (tau_lo not in the
+    # way) add up to the continuous ramp, omega + k h (s0 + s1) / 2 + k s1^2 / (2 |u_lo|) = w_hi
     qa = k / (2.0 * -u_lo)
     qb = k * h / 2.0
     qc = omega + k * h * s0 / 2.0 - w_hi
@@ -161,7 +179,8 @@ def _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing):
     if disc < 0.0:
         return math.nan
     s1 = (-qb + math.sqrt(disc)) / (2.0 * qa)
-    if 0.0 <= s1 < brake and s1 - c - tau_lo >= brake:
+    rest = s1 - math.floor(s1 / brake) * brake
+    if s1 >= 0.0 and (rest == 0.0 or rest - c - tau_lo >= brake):
         return (s1 - s0) / h
     return math.nan
 
