@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from planner.steps import k_c_at
-from planner.sync import join_window
+from planner.sync import controls_within, join_window, window_controls
 
 PATCH_FIELDS = 8
 # Rows (m, r, landing: 1 lands on the velocity limit at a sample, 0 touches it between samples).
@@ -39,7 +39,7 @@ ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
 
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
     table[combo, 0] = value
     table[combo, 1] = fi
@@ -51,13 +51,13 @@ def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
     table[combo, 7] = b
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sync_total(n, p, q, tau_start, u_sync, bwd, bi, h):
     """a + b of a window of q sync samples from torque tau_start to backward sample n - p - q - 2."""
     return (bwd[bi, n - p - q - 2, 2] - tau_start - u_sync * q * h) / h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max, first, last):
     """(first, last): the q in [q_bottom, q_top] whose a + b lies in [2 u_min, 2 u_max] (empty: last < first).
 
@@ -144,6 +144,10 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                     runs[si, bi, 1] = last
                     for q in range(first, last + 1):
                         j = n - p - q - 2
+                        # most windows of the run need a or b beyond the u limits: skip those first
+                        a, b = window_controls(x[1], x[2], q, u_sync, bwd[bi, j, 1], bwd[bi, j, 2], h, k, c)
+                        if not controls_within(a, b, u_min, u_max):
+                            continue
                         target[0] = bwd[bi, j, 0]
                         target[1] = bwd[bi, j, 1]
                         target[2] = bwd[bi, j, 2]

@@ -27,7 +27,7 @@ from numba import njit
 IMPLICIT_ITERATIONS = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def k_c_at(theta, theta0, dtheta, k_table, c_table):
     """G/I and tau_ext at theta, linear interpolation in the table (ends held)."""
     n = k_table.shape[0]
@@ -44,7 +44,7 @@ def k_c_at(theta, theta0, dtheta, k_table, c_table):
             c_table[i] + f * (c_table[i + 1] - c_table[i]))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def zoh_step(theta, omega, tau, u, dt, k, c):
     """Exact ZOH of the triple integrator over dt (negative dt steps backward, thesis 2.7)."""
     a = tau + c
@@ -53,14 +53,14 @@ def zoh_step(theta, omega, tau, u, dt, k, c):
             tau + u * dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_k_c(theta_f, m, theta0, dtheta, k_table, c_table):
     """k and c seen in frame (m, r) at the frame's theta."""
     k, c = k_c_at(m * theta_f, theta0, dtheta, k_table, c_table)
     return k, m * c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
     """One step forward in frame time; implicit parameters when the frame runs backward (r = -1)."""
     k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
@@ -72,7 +72,7 @@ def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
     return nt, nw, nq
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
     """Highest velocity this step and the hardest braking to zero acceleration after it can reach.
 

@@ -21,11 +21,13 @@ from numba import njit
 
 from planner.steps import zoh_step
 
-# Relative slack for a and b against the u limits: rounding only.
-U_SLACK = 1e-12
+# Relative slack of the window against every limit (of its range): rounding only. A window
+# that meets a limit exactly, as patches at full torque or speed do, is then not refused for
+# the last bit of its arithmetic.
+SLACK = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment_velocity_ok(omega, tau, u, T, k, c, w_lo, w_hi):
     """Velocity stays in [w_lo, w_hi] over a segment of constant u lasting T (vertex included)."""
     s = tau + c
@@ -41,7 +43,30 @@ def _segment_velocity_ok(omega, tau, u, T, k, c, w_lo, w_hi):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def window_controls(omega, tau, q, u_sync, omega_target, tau_target, h, k, c):
+    """(a, b): the window's first and last controls that meet the target velocity and torque.
+
+    With a = b = 0 the window (q samples of u_sync between two of u = 0) ends at
+    torque tau + u_sync T and velocity omega + k s (T + 2h) + k u_sync (T^2/2 + T h),
+    s = tau + c, T = q h; a and b add (a + b) h of torque and
+    k h (a (T + h) + (a + b) h / 2) of velocity.
+    """
+    T = q * h
+    total = (tau_target - tau - u_sync * T) / h          # a + b
+    omega_free = omega + k * (tau + c) * (T + 2.0 * h) + k * u_sync * (T * T / 2.0 + T * h)
+    a = ((omega_target - omega_free) - total * k * h * h / 2.0) / (k * h * (T + h))
+    return a, total - a
+
+
+@njit(cache=True, inline="always")
+def controls_within(a, b, u_min, u_max):
+    """a and b inside the u limits, up to rounding."""
+    slack = SLACK * (u_max - u_min)
+    return u_min - slack <= a <= u_max + slack and u_min - slack <= b <= u_max + slack
+
+
+@njit(cache=True, inline="always")
 def join_window(x, q, u_sync, target, h, k, c, limits):
     """Solve the window from state x to target's velocity and torque.
 
@@ -52,23 +77,17 @@ def join_window(x, q, u_sync, target, h, k, c, limits):
     u_min = limits[0]
     u_max = limits[1]
     T = q * h
-    T2 = T + h
-    # window with a = b = 0
-    t1, w1, q1 = zoh_step(x[0], x[1], x[2], 0.0, h, k, c)
-    t2, w2, q2 = zoh_step(t1, w1, q1, u_sync, T, k, c)
-    t3, w3, q3 = zoh_step(t2, w2, q2, 0.0, h, k, c)
-    total = (target[2] - q3) / h          # a + b
-    a = ((target[1] - w3) - total * k * h * h / 2.0) / (k * h * T2)
-    b = total - a
-    slack = U_SLACK * (u_max - u_min)
-    if a < u_min - slack or a > u_max + slack or b < u_min - slack or b > u_max + slack:
+    a, b = window_controls(x[1], x[2], q, u_sync, target[1], target[2], h, k, c)
+    if not controls_within(a, b, u_min, u_max):
         return False, a, b, 0.0
     a = min(max(a, u_min), u_max)
     b = min(max(b, u_min), u_max)
-    tau_lo = limits[2]
-    tau_hi = limits[3]
-    w_lo = limits[4]
-    w_hi = limits[5]
+    tau_slack = SLACK * (limits[3] - limits[2])
+    tau_lo = limits[2] - tau_slack
+    tau_hi = limits[3] + tau_slack
+    w_slack = SLACK * (limits[5] - limits[4])
+    w_lo = limits[4] - w_slack
+    w_hi = limits[5] + w_slack
     tau_a = x[2] + a * h
     tau_s = tau_a + u_sync * T
     if tau_a > tau_hi or tau_a < tau_lo or tau_s > tau_hi or tau_s < tau_lo:
