@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
-from planner.search import at_rest, first_intersection, patches, problem_of, sized
+from planner.search import FIRST_FOUND, at_rest, cached_scan, first_intersection, patches, problem_of, sized
 from planner.steps import simulate
 from planner.varying import correct_end, refine_patch
 
@@ -128,10 +128,8 @@ def candidates(search, n, problem, rest_finish, first_found, every_side):
     for count in (n, n - 1):
         if count == n - 1 and not (rest_finish and n > 2):
             continue
-        key = (count, side)
-        if first_found and rest_finish and count == n and key in search[6]:
-            hi, lo = search[6][key]
-        else:
+        kept, hi, lo = cached_scan(search, count, side, FIRST_FOUND)
+        if not (kept and first_found and rest_finish and count == n):
             hi, lo = patches(search, count, side, 0, problem)
         for table in (hi, lo):
             for i in range(table.shape[0]):

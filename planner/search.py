@@ -3,13 +3,14 @@
 The whole search is compiled (numba), so that planning one axis is one call.
 Its state is a tuple, `search`:
 
-    (fwd, fwd_u, bwd, bwd_u, done, complete, first_found)
+    (fwd, fwd_u, bwd, bwd_u, done, scans)
 
 fwd, bwd: (paths, L + 1, 3) real states of the forward and backward push paths
 (`steps.push_path`, frames of `patches.py`), fwd_u, bwd_u their controls (paths, L);
-done: which side's paths are computed ([0] up, [1] down); complete: patch scans
-(`patches.best_patches`) that looked at every patch, by (N, side); first_found:
-scans that stopped at the first patch they sought. The side of the finish (up
+done: which side's paths are computed ([0] up, [1] down); scans: the last
+CACHE_SLOTS patch scans (`patches.best_patches`) by (N, side, kind), kind
+COMPLETE for a scan that looked at every patch, FIRST_FOUND for one that
+stopped at the first patch it sought: (keys (slots, 3), hi, lo, [next slot]). The side of the finish (up
 when it lies ahead) is the one whose paths must reach it; the other side's
 paths are computed only if the finish's own paths cannot also end short of it.
 
@@ -23,16 +24,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
+from numba import njit
 
-from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, DOWN_BACKWARD, DOWN_FORWARD,
-                             FORWARD_FRAMES, UP_BACKWARD, UP_FORWARD, best_patches)
+from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, COMBINATIONS, DOWN_BACKWARD,
+                             DOWN_FORWARD, FORWARD_FRAMES, PATCH_FIELDS, UP_BACKWARD, UP_FORWARD, best_patches)
 from planner.steps import k_c_at, push_path
 
 MAX_SAMPLES = 2_000_000
-_SCAN_KEY = types.UniTuple(types.int64, 2)
-_SCAN = types.UniTuple(types.float64[:, ::1], 2)
+# A search looks at a handful of sample counts at a time; older scans are recomputed if asked for.
+CACHE_SLOTS = 16
+COMPLETE = 0
+FIRST_FOUND = 1
 
 
 @njit(cache=True)
@@ -45,15 +47,39 @@ def problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
 @njit(cache=True)
 def new_search(length):
     """A search with room for paths of length samples and nothing computed yet."""
-    return _allocated(length, np.zeros(2, dtype=np.bool_), Dict.empty(_SCAN_KEY, _SCAN),
-                      Dict.empty(_SCAN_KEY, _SCAN))
+    scans = (np.full((CACHE_SLOTS, 3), -1, dtype=np.int64), np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)),
+             np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)), np.zeros(1, dtype=np.int64))
+    return _allocated(length, np.zeros(2, dtype=np.bool_), scans)
 
 
 @njit(cache=True)
-def _allocated(length, done, complete, first_found):
+def _allocated(length, done, scans):
     return (np.zeros((FORWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((FORWARD_FRAMES.shape[0], length)),
             np.zeros((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((BACKWARD_FRAMES.shape[0], length)),
-            done, complete, first_found)
+            done, scans)
+
+
+@njit(cache=True)
+def cached_scan(search, n, side, kind):
+    """(found, hi, lo): a copy of the latest scan of n samples on side of this kind, if one is kept."""
+    keys, his, los, next_slot = search[5]
+    for age in range(1, CACHE_SLOTS + 1):
+        slot = (next_slot[0] - age) % CACHE_SLOTS
+        if keys[slot, 0] == n and keys[slot, 1] == side and keys[slot, 2] == kind:
+            return True, his[slot].copy(), los[slot].copy()
+    return False, his[0], los[0]
+
+
+@njit(cache=True)
+def _keep_scan(search, n, side, kind, hi, lo):
+    keys, his, los, next_slot = search[5]
+    slot = next_slot[0] % CACHE_SLOTS
+    next_slot[0] += 1
+    keys[slot, 0] = n
+    keys[slot, 1] = side
+    keys[slot, 2] = kind
+    his[slot] = hi
+    los[slot] = lo
 
 
 @njit(cache=True)
@@ -63,7 +89,7 @@ def sized(search, n, problem):
     if n <= length:
         return search
     done = search[4].copy()
-    grown = _allocated(max(2 * length, n, 64), np.zeros(2, dtype=np.bool_), search[5], search[6])
+    grown = _allocated(max(2 * length, n, 64), np.zeros(2, dtype=np.bool_), search[5])
     for index in range(2):
         if done[index]:
             _compute_side(grown, 1 - 2 * index, problem)
@@ -115,9 +141,9 @@ def patches(search, n, side, stop, problem):
 
     The paths must be sized for n (`sized`).
     """
-    key = (n, side)
-    if key in search[5]:
-        return search[5][key]
+    found, hi, lo = cached_scan(search, n, side, COMPLETE)
+    if found:
+        return hi, lo
     _compute_side(search, side, problem)
     forward_set, backward_set = side_sets(side)
     x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol = problem
@@ -127,9 +153,9 @@ def patches(search, n, side, stop, problem):
     reaching = hi if stop > 0 else lo
     sought = _any_finite(reaching) if abs(stop) == 1 else _any_finite(hi) or _any_finite(lo)
     if stop == 0 or not sought:
-        search[5][key] = (hi, lo)
+        _keep_scan(search, n, side, COMPLETE, hi, lo)
     elif _any_finite(reaching):
-        search[6][key] = (hi, lo)
+        _keep_scan(search, n, side, FIRST_FOUND, hi, lo)
     return hi, lo
 
 
