@@ -114,7 +114,7 @@ def _on_grid(parameter: ParameterOfTheta, grid: np.ndarray) -> np.ndarray:
     return np.array([parameter(float(theta)) for theta in grid])
 
 
-def _require_finite(field: str, value) -> float:
+def require_finite(field: str, value) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -127,7 +127,7 @@ def _require_finite(field: str, value) -> float:
 def validate_limits(limits: Limits) -> None:
     """Thesis Eq. 2.34 for the signs; tau_ext is checked along the move by `validate_dynamics`."""
     for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"):
-        _require_finite(name, getattr(limits, name))
+        require_finite(name, getattr(limits, name))
     if not limits.u_max > 0:
         raise PlannerInputError("u_max", limits.u_max, "must be > 0 Nm/s (thesis Eq. 2.34)")
     if not limits.u_min < 0:
@@ -142,18 +142,18 @@ def validate_limits(limits: Limits) -> None:
 
 def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_high: float) -> None:
     """h > 0, gear > 0, I > 0 and tau_min < -tau_ext < tau_max (Eq. 2.34) on [theta_low, theta_high]."""
-    h = _require_finite("h", model.h)
+    h = require_finite("h", model.h)
     if not h > 0:
         raise PlannerInputError("h", model.h, "must be > 0 s")
-    gear = _require_finite("gear", model.gear)
+    gear = require_finite("gear", model.gear)
     if not gear > 0:
         raise PlannerInputError("gear", model.gear, "must be > 0")
-    probes = np.linspace(theta_low, theta_high, 257) if model.varying else np.array([theta_low])
+    probes = np.linspace(theta_low, theta_high, 257) if model.varying else (theta_low,)
     for theta in probes:
         inertia = model.inertia(float(theta)) if callable(model.inertia) else model.inertia
         tau_ext = model.tau_ext(float(theta)) if callable(model.tau_ext) else model.tau_ext
-        inertia = _require_finite("inertia", inertia)
-        tau_ext = _require_finite("tau_ext", tau_ext)
+        inertia = require_finite("inertia", inertia)
+        tau_ext = require_finite("tau_ext", tau_ext)
         where = f" at theta = {theta:.6g} rad" if model.varying else ""
         if not inertia > 0:
             raise PlannerInputError("inertia", inertia, f"must be > 0 kg m^2{where}")
@@ -172,9 +172,9 @@ def validate_state(field: str, state: State, limits: Limits, model: AxisModel, b
     u is the braking jerk of the right sign (u_min when accelerating, u_max when
     decelerating). For a finish the same holds in backward time (u signs swap).
     """
-    theta = _require_finite(f"{field}.theta", state.theta)
-    omega = _require_finite(f"{field}.omega", state.omega)
-    tau = _require_finite(f"{field}.tau", state.tau)
+    theta = require_finite(f"{field}.theta", state.theta)
+    omega = require_finite(f"{field}.omega", state.omega)
+    tau = require_finite(f"{field}.tau", state.tau)
     if not limits.w_min <= omega <= limits.w_max:
         raise PlannerInputError(f"{field}.omega", omega, f"must lie in [w_min, w_max] = [{limits.w_min}, {limits.w_max}] rad/s")
     if not limits.tau_min <= tau <= limits.tau_max:

@@ -54,7 +54,7 @@ def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
 @njit(cache=True, inline="always")
 def _sync_total(n, p, q, tau_start, u_sync, bwd, bi, h):
     """a + b of a window of q sync samples from torque tau_start to backward sample n - p - q - 2."""
-    return (bwd[bi, n - p - q - 2, 2] - tau_start - u_sync * q * h) / h
+    return (bwd[bi, n - p - q - 2, 2] - tau_start - u_sync * q * h) * (1.0 / h)
 
 
 @njit(cache=True, inline="always")

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.errors import PlannerInputError, PlanningFailed
+from planner.errors import PlanningFailed
 from planner.lock_to_first import lock_to_first
-from planner.steps import simulate
-from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
+from planner.steps import sampled
+from planner.model import (AxisModel, Limits, State, require_finite, validate_dynamics, validate_limits,
+                           validate_state)
 from planner.trajectory import Trajectory
 
 # With varying dynamics the windows hold k and c for a few samples and the end
@@ -46,20 +47,9 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
 
 def trajectory_from_controls(x0, u, model: AxisModel, table, patch_index: int = 0) -> Trajectory:
     """Simulate u (N,) from x0 through the model's table and wrap it as a Trajectory."""
-    states = simulate(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
-    n = len(u)
-    theta0, dtheta, k_table, c_table = table
-    if len(k_table) == 1:
-        k = np.full(n + 1, k_table[0])
-        c = np.full(n + 1, c_table[0])
-    else:
-        grid = theta0 + dtheta * np.arange(len(k_table))
-        k = np.interp(states[:, 0], grid, k_table)
-        c = np.interp(states[:, 0], grid, c_table)
-    return Trajectory(
-        t=np.arange(n + 1) * model.h,
-        theta=states[:, 0], omega=states[:, 1], tau=states[:, 2],
-        u=np.append(u, 0.0), h=float(model.h), patch_index=patch_index, k=k, c=c)
+    t, states, u_held, k, c = sampled(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
+    return Trajectory(t=t, theta=states[:, 0], omega=states[:, 1], tau=states[:, 2], u=u_held, h=float(model.h),
+                      patch_index=patch_index, k=k, c=c)
 
 
 def move_range(start: State, finish: State, limits: Limits, model: AxisModel) -> tuple[float, float]:
@@ -69,9 +59,7 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel) ->
     """
     for field, state in (("start", start), ("finish", finish)):
         for name in ("theta", "omega", "tau"):
-            value = getattr(state, name)
-            if not np.isfinite(value):
-                raise PlannerInputError(f"{field}.{name}", value, "must be a finite number")
+            require_finite(f"{field}.{name}", getattr(state, name))
     low, high = min(start.theta, finish.theta), max(start.theta, finish.theta)
     if not model.varying:
         return low, high

@@ -33,6 +33,7 @@ from planner.steps import k_c_at, push_path
 MAX_SAMPLES = 2_000_000
 # A search looks at a handful of sample counts at a time; older scans are recomputed if asked for.
 CACHE_SLOTS = 16
+MIN_LENGTH = 16  # samples of path allocated at least
 COMPLETE = 0
 FIRST_FOUND = 1
 
@@ -89,7 +90,7 @@ def sized(search, n, problem):
     if n <= length:
         return search
     done = search[4].copy()
-    grown = _allocated(max(2 * length, n, 64), np.zeros(2, dtype=np.bool_), search[5])
+    grown = _allocated(max(2 * length, n, MIN_LENGTH), np.zeros(2, dtype=np.bool_), search[5])
     for index in range(2):
         if done[index]:
             _compute_side(grown, 1 - 2 * index, problem)
@@ -234,7 +235,7 @@ def first_intersection(problem, rest_finish):
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
     low = max(2, int(abs(finish[0] - x0[0]) / (max(limits[5], -limits[4]) * h)))
     if not rest_finish:
-        search = new_search(64)
+        search = new_search(max(MIN_LENGTH, low + MIN_LENGTH))
         for n in range(low, MAX_SAMPLES):
             search = sized(search, n, problem)
             if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
@@ -242,7 +243,8 @@ def first_intersection(problem, rest_finish):
         return -1, search
     if at_rest(x0, problem):
         low = max(low, samples_lower_bound(x0, finish, h, limits, problem[6], problem[7]))
-    search = new_search(max(64, int(1.25 * low) + 16))
+    # room for a quarter more than the bound: the answer mostly lies there, and paths cost per sample
+    search = new_search(int(1.25 * low) + MIN_LENGTH)
     # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
     reached, shortfall = reaches(search, low, True, problem)
     high = low

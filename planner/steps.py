@@ -95,7 +95,8 @@ def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
     if s1 <= 0.0:
         return peak
     brake = -u_brake
-    n = math.floor(s1 / (brake * h))
+    # reciprocals: loop-invariant where this is inlined, so a path step divides less
+    n = math.floor(s1 * (1.0 / (brake * h)))
     rest = s1 - n * brake * h
     if landing:
         return max(peak, omega1 + k * h * (n * (s1 + rest) + rest) / 2.0)
@@ -106,7 +107,7 @@ def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
     return max(peak, omega1 + gain)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landing):
     """The largest u that keeps every limit, now and in the braking it commits to.
 
@@ -115,8 +116,8 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     the velocity limit by the largest u whose braking (`velocity_peak`) still
     peaks at or below w_hi; the peak grows monotonically with u.
     """
-    top = min(u_hi, (tau_hi - tau) / h)
-    bottom = max(u_lo, (tau_lo - tau) / h)
+    top = min(u_hi, (tau_hi - tau) * (1.0 / h))
+    bottom = max(u_lo, (tau_lo - tau) * (1.0 / h))
     if top < bottom:
         top = bottom
     if velocity_peak(omega, tau, top, h, k, c, u_lo, tau_lo, landing) <= w_hi:
@@ -269,3 +270,18 @@ def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
         k, c = k_c_at(x[i, 0], theta0, dtheta, k_table, c_table)
         x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = zoh_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, k, c)
     return x
+
+
+@njit(cache=True)
+def sampled(x0, u, h, theta0, dtheta, k_table, c_table):
+    """(t, states, u_held, k, c) of the axis driven by u (N,): N + 1 samples of time (s),
+    states (N + 1, 3), u with the finish held (u[N] = 0), and G/I and tau_ext at each sample."""
+    n = u.shape[0]
+    states = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
+    u_held = np.zeros(n + 1)
+    u_held[:n] = u
+    k = np.empty(n + 1)
+    c = np.empty(n + 1)
+    for i in range(n + 1):
+        k[i], c[i] = k_c_at(states[i, 0], theta0, dtheta, k_table, c_table)
+    return np.arange(n + 1) * h, states, u_held, k, c

@@ -53,9 +53,10 @@ def window_controls(omega, tau, q, u_sync, omega_target, tau_target, h, k, c):
     k h (a (T + h) + (a + b) h / 2) of velocity.
     """
     T = q * h
-    total = (tau_target - tau - u_sync * T) / h          # a + b
+    # the reciprocals are loop-invariant where this is inlined, so the scan divides once per window
+    total = (tau_target - tau - u_sync * T) * (1.0 / h)          # a + b
     omega_free = omega + k * (tau + c) * (T + 2.0 * h) + k * u_sync * (T * T / 2.0 + T * h)
-    a = ((omega_target - omega_free) - total * k * h * h / 2.0) / (k * h * (T + h))
+    a = ((omega_target - omega_free) - total * k * h * h / 2.0) * (1.0 / (k * h)) / (T + h)
     return a, total - a
 
 
