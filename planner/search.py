@@ -10,9 +10,11 @@ fwd, bwd: (paths, L + 1, 3) real states of the forward and backward push paths
 done: which side's paths are computed ([0] up, [1] down); scans: the last
 CACHE_SLOTS patch scans (`patches.best_patches`) by (N, side, kind), kind
 COMPLETE for a scan that looked at every patch, FIRST_FOUND for one that
-stopped at the first patch it sought: (keys (slots, 3), hi, lo, [next slot]). The side of the finish (up
-when it lies ahead) is the one whose paths must reach it; the other side's
-paths are computed only if the finish's own paths cannot also end short of it.
+stopped at the first patch it sought: (keys (slots, 3), hi, lo, [next slot]).
+
+The side of the finish (up when it lies ahead) is the one whose paths must
+reach it; the other side's paths are computed only if the finish's own paths
+cannot also end short of it.
 
 The problem is a tuple too: (x0, finish, h, limits, theta0, dtheta, k[], c[], tol),
 states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min, tau_max,
