@@ -91,6 +91,16 @@ def _q_run(n, p, tau_start, u_sync, bwd, bi, q_bottom, q_top, h, u_min, u_max, f
 
 
 @njit(cache=True)
+def _cruise_start(paths, i):
+    """The first sample from which path i keeps its velocity and torque to its end (cruise)."""
+    start = paths.shape[1] - 1
+    while (start > 0 and paths[i, start - 1, 1] == paths[i, start, 1]
+           and paths[i, start - 1, 2] == paths[i, start, 2]):
+        start -= 1
+    return start
+
+
+@njit(cache=True)
 def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, limits,
                  theta0, dtheta, k_table, c_table, tol):
     """Per combination, the patch of n samples ending closest to the finish from above (hi) and below (lo).
@@ -116,7 +126,12 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     target = np.empty(3)
     n_back = bwd.shape[0]
     runs = np.zeros((2, n_back, 2), dtype=np.int64)   # the last p's q run, per sync sign and backward path
+    constant = k_table.shape[0] == 1
+    cruise_b = np.empty(n_back, dtype=np.int64)
+    for bi in backward_set:
+        cruise_b[bi] = _cruise_start(bwd, bi)
     for fi in forward_set:
+        cruise_f = _cruise_start(fwd, fi)
         for p in range(min(n - 2, last_f), -1, -1):
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
@@ -142,6 +157,11 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                                          runs[si, bi, 0], runs[si, bi, 1])
                     runs[si, bi, 0] = first
                     runs[si, bi, 1] = last
+                    if (constant and cruise_f <= p < min(n - 2, last_f) and n - p - 3 - last >= cruise_b[bi]
+                            and fwd[fi, p, 1] == bwd[bi, cruise_b[bi], 1] and fwd[fi, p, 2] == bwd[bi, cruise_b[bi], 2]):
+                        # both paths cruise at one velocity over this whole run: its patches are those
+                        # of p + 1, looked at just before, moved back a sample (same a, b and value)
+                        continue
                     for q in range(first, last + 1):
                         j = n - p - q - 2
                         # most windows of the run need a or b beyond the u limits: skip those first
