@@ -47,9 +47,9 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
 
 def trajectory_from_controls(x0, u, model: AxisModel, table, patch_index: int = 0) -> Trajectory:
     """Simulate u (N,) from x0 through the model's table and wrap it as a Trajectory."""
-    t, states, u_held, k, c = sampled(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
-    return Trajectory(t=t, theta=states[:, 0], omega=states[:, 1], tau=states[:, 2], u=u_held, h=float(model.h),
-                      patch_index=patch_index, k=k, c=c)
+    t, theta, omega, tau, u_held, k, c = sampled(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
+    return Trajectory(t=t, theta=theta, omega=omega, tau=tau, u=u_held, h=float(model.h), patch_index=patch_index,
+                      k=k, c=c)
 
 
 def move_range(start: State, finish: State, limits: Limits, model: AxisModel) -> tuple[float, float]:
@@ -57,9 +57,9 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel) ->
 
     Varying parameters are tabled over this range (held outside it).
     """
-    for field, state in (("start", start), ("finish", finish)):
-        for name in ("theta", "omega", "tau"):
-            require_finite(f"{field}.{name}", getattr(state, name))
+    # (omega and tau are checked with the rest of each state by validate_state)
+    require_finite("start.theta", start.theta)
+    require_finite("finish.theta", finish.theta)
     low, high = min(start.theta, finish.theta), max(start.theta, finish.theta)
     if not model.varying:
         return low, high

@@ -280,14 +280,20 @@ def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
 
 @njit(cache=True)
 def sampled(x0, u, h, theta0, dtheta, k_table, c_table):
-    """(t, states, u_held, k, c) of the axis driven by u (N,): N + 1 samples of time (s),
-    states (N + 1, 3), u with the finish held (u[N] = 0), and G/I and tau_ext at each sample."""
+    """Rows t (s), theta, omega, tau, u, k, c (7, N + 1) of the axis driven by u (N,) from x0.
+
+    u is held at the finish (u[N] = 0); k and c are G/I and tau_ext at each
+    sample. One array, so that handing it to Python boxes one object; its rows
+    are contiguous.
+    """
     n = u.shape[0]
     states = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
-    u_held = np.zeros(n + 1)
-    u_held[:n] = u
-    k = np.empty(n + 1)
-    c = np.empty(n + 1)
+    rows = np.zeros((7, n + 1))
     for i in range(n + 1):
-        k[i], c[i] = k_c_at(states[i, 0], theta0, dtheta, k_table, c_table)
-    return np.arange(n + 1) * h, states, u_held, k, c
+        rows[0, i] = i * h
+        rows[1, i] = states[i, 0]
+        rows[2, i] = states[i, 1]
+        rows[3, i] = states[i, 2]
+        rows[5, i], rows[6, i] = k_c_at(states[i, 0], theta0, dtheta, k_table, c_table)
+    rows[4, :n] = u
+    return rows
