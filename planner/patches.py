@@ -34,6 +34,9 @@ UP_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] >
 DOWN_FORWARD = np.array([i for i, frame in enumerate(FORWARD_FRAMES) if frame[0] < 0])
 UP_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] < 0])   # mirrored and reversed
 DOWN_BACKWARD = np.array([i for i, frame in enumerate(BACKWARD_FRAMES) if frame[0] > 0])
+# The forward path whose time reversal a backward path is (mirrored frame, same approach).
+REFLECTIONS = np.array([next(i for i, forward in enumerate(FORWARD_FRAMES)
+                             if forward[0] == -backward[0] and forward[2] == backward[2]) for backward in BACKWARD_FRAMES])
 ALL_FORWARD = np.arange(len(FORWARD_FRAMES))
 ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
 
@@ -102,14 +105,16 @@ def _cruise_start(paths, i):
 
 @njit(cache=True)
 def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, limits,
-                 theta0, dtheta, k_table, c_table, tol):
+                 theta0, dtheta, k_table, c_table, tol, mirrored):
     """Per combination, the patch of n samples ending closest to the finish from above (hi) and below (lo).
 
     fwd, bwd: (paths, L + 1, 3) real states of the forward and backward paths;
     forward_set, backward_set: the indices of the paths to patch. stop: 0 looks
     at every patch; +1 (-1) returns at the first patch ending at or beyond (at
     or before) the finish; +-2 at the first patch at all. Patches are tried
-    latest switch first (the p the push paths got furthest by).
+    latest switch first (the p the push paths got furthest by). mirrored: the
+    move is its own time reversal (`search.is_mirrored`), so only patches with
+    p >= j are looked at; (j, q, p) is the same patch mirrored, found first.
     Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
     hi = np.empty((COMBINATIONS, PATCH_FIELDS))
@@ -146,6 +151,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                     q_top = int((tau_max - x[2] - 2.0 * u_min * h) / (u_sync * h)) + 1
                 q_top = min(q_top, n - p - 2)
                 q_bottom = max(0, n - p - 2 - last_b)
+                if mirrored:
+                    q_bottom = max(q_bottom, n - 2 - 2 * p)   # j <= p
                 for bi in backward_set:
                     if not PAIRS[fi, bi]:
                         continue

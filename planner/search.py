@@ -16,10 +16,19 @@ The side of the finish (up when it lies ahead) is the one whose paths must
 reach it; the other side's paths are computed only if the finish's own paths
 cannot also end short of it.
 
-The problem is a tuple too: (x0, finish, h, limits, theta0, dtheta, k[], c[], tol),
-states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min, tau_max,
-w_min, w_max] (Nm/s, Nm, rad/s), the dynamics table of `AxisModel.dynamics_table`,
-and tol (rad), the rounding within which a patch ends on the finish.
+The problem is a tuple too: (x0, finish, h, limits, theta0, dtheta, k[], c[], tol,
+mirrored), states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min,
+tau_max, w_min, w_max] (Nm/s, Nm, rad/s), the dynamics table of
+`AxisModel.dynamics_table`, tol (rad), the rounding within which a patch ends on
+the finish, and mirrored (`is_mirrored`).
+
+Time reversal. Run backward in time and mirrored, an axis with constant
+dynamics, no external torque and symmetric torque limits obeys the same
+equations and limits (u keeps its sign, tau changes it). When the finish is
+then the start's image, omega_f = omega_0 and tau_f = -tau_0 (rest to rest, for
+one), the backward paths are the forward paths so reflected, and a patch
+(p, q, j) is the mirror image of the patch (j, q, p): same value. The search
+then steps the forward paths only and looks at the patches with p >= j.
 """
 from __future__ import annotations
 
@@ -29,7 +38,8 @@ import numpy as np
 from numba import njit
 
 from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, COMBINATIONS, DOWN_BACKWARD,
-                             DOWN_FORWARD, FORWARD_FRAMES, PATCH_FIELDS, UP_BACKWARD, UP_FORWARD, best_patches)
+                             DOWN_FORWARD, FORWARD_FRAMES, PATCH_FIELDS, REFLECTIONS, UP_BACKWARD, UP_FORWARD,
+                             best_patches)
 from planner.steps import k_c_at, push_path
 
 MAX_SAMPLES = 2_000_000
@@ -44,7 +54,16 @@ FIRST_FOUND = 1
 def problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
     """The problem tuple, with the rounding tolerance of its positions."""
     tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
-    return x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol
+    mirrored = is_mirrored(x0, finish, limits, k_table, c_table)
+    return x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol, mirrored
+
+
+@njit(cache=True)
+def is_mirrored(x0, finish, limits, k_table, c_table):
+    """The move is its own time reversal (module docstring): constant dynamics, tau_ext = 0,
+    tau_min = -tau_max, omega_f = omega_0 and tau_f = -tau_0."""
+    return (k_table.shape[0] == 1 and c_table[0] == 0.0 and limits[2] == -limits[3]
+            and finish[1] == x0[1] and finish[2] == -x0[2])
 
 
 @njit(cache=True)
@@ -125,9 +144,24 @@ def _compute_side(search, side, problem):
                                          k_table, c_table, frame[2] > 0)
         for i in backward_set:
             frame = BACKWARD_FRAMES[i]
-            bwd[i], bwd_u[i] = push_path(finish, length, frame[0], frame[1], h, limits, theta0, dtheta,
-                                         k_table, c_table, frame[2] > 0)
+            if problem[9]:
+                _reflect(fwd, fwd_u, REFLECTIONS[i], bwd, bwd_u, i, x0[0], finish[0])
+            else:
+                bwd[i], bwd_u[i] = push_path(finish, length, frame[0], frame[1], h, limits, theta0, dtheta,
+                                             k_table, c_table, frame[2] > 0)
         done[index] = True
+
+
+@njit(cache=True)
+def _reflect(fwd, fwd_u, i, bwd, bwd_u, j, theta_start, theta_finish):
+    """Backward path j as forward path i reversed in time and mirrored (module docstring):
+    omega and u the same, tau negated, positions reflected from the start onto the finish."""
+    for s in range(fwd.shape[1]):
+        bwd[j, s, 0] = theta_finish - (fwd[i, s, 0] - theta_start)
+        bwd[j, s, 1] = fwd[i, s, 1]
+        bwd[j, s, 2] = -fwd[i, s, 2]
+    for s in range(fwd_u.shape[1]):
+        bwd_u[j, s] = fwd_u[i, s]
 
 
 @njit(cache=True)
@@ -149,9 +183,9 @@ def patches(search, n, side, stop, problem):
         return hi, lo
     _compute_side(search, side, problem)
     forward_set, backward_set = side_sets(side)
-    x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol = problem
+    x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol, mirrored = problem
     hi, lo = best_patches(n, search[0], search[2], forward_set, backward_set, stop, finish[0], h, limits,
-                          theta0, dtheta, k_table, c_table, tol)
+                          theta0, dtheta, k_table, c_table, tol, mirrored)
     # a scan that stops early is partial; one that found nothing to stop at looked at everything
     reaching = hi if stop > 0 else lo
     sought = _any_finite(reaching) if abs(stop) == 1 else _any_finite(hi) or _any_finite(lo)

@@ -86,3 +86,28 @@ def test_window_controls_meet_the_target_velocity_and_torque():
             state = zoh_step(*state, u, H, k, c)
         assert state[1] == pytest.approx(target_omega, abs=1e-9 * (1 + abs(a) + abs(b)) * H)
         assert state[2] == pytest.approx(target_tau, abs=1e-12 * (1 + abs(a) + abs(b)) * H)
+
+
+def test_time_reversal_gives_the_stepped_backward_paths_and_the_same_sample_count():
+    """A rest-to-rest move with symmetric torque limits and no external torque is its own time
+    reversal (planner.search): the backward paths reflected from the forward ones equal those
+    stepped from the finish, and the search that uses it finds the same N (thesis cases)."""
+    from planner.random_cases import thesis_cases
+    from planner.search import first_intersection, problem_of, sized
+
+    for case in thesis_cases():
+        limits = np.array([case.limits[name] for name in ("u_min", "u_max", "tau_min", "tau_max", "w_min", "w_max")])
+        args = (np.array(case.start), np.array(case.finish), case.h, limits, 0.0, 1.0, np.array([case.k]),
+                np.array([case.tau_ext]))
+        mirrored = problem_of(*args)
+        assert mirrored[9]
+        stepped = mirrored[:9] + (False,)
+        n_mirrored, search_mirrored = first_intersection(mirrored, True)
+        n_stepped, search_stepped = first_intersection(stepped, True)
+        assert n_mirrored == n_stepped
+        length = max(search_mirrored[2].shape[1], search_stepped[2].shape[1]) - 1
+        search_mirrored = sized(search_mirrored, length, mirrored)
+        search_stepped = sized(search_stepped, length, stepped)
+        up = [0, 2]  # the backward paths of a move up (patches.UP_BACKWARD)
+        np.testing.assert_allclose(search_mirrored[2][up], search_stepped[2][up], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(search_mirrored[3][up], search_stepped[3][up])
