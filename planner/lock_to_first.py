@@ -41,7 +41,7 @@ from numba import njit
 
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
 from planner.search import FIRST_FOUND, at_rest, cached_scan, first_intersection, patches, problem_of, sized
-from planner.steps import simulate
+from planner.steps import sampled, simulate
 from planner.varying import correct_end, refine_patch
 
 # With varying dynamics the search's held parameters can misjudge N by a sample or two.
@@ -49,19 +49,20 @@ VARYING_EXTRA_SAMPLES = 20
 
 
 def lock_to_first(x0, finish, h, limits, table, varying):
-    """Controls u (N,) and the patch index of the time-optimal trajectory from x0 to finish.
+    """The samples and the patch index of the time-optimal trajectory from x0 to finish.
 
     x0, finish: [theta, omega, tau]; limits: [u_min, u_max, tau_min, tau_max, w_min, w_max];
     table: (theta0, dtheta, k[], c[]) of `AxisModel.dynamics_table`.
-    Returns None when no sample count up to MAX_SAMPLES connects them.
+    Returns (rows, patch index), rows (7, N + 1) of `steps.sampled` (t, theta, omega,
+    tau, u, k, c), or None when no sample count up to MAX_SAMPLES connects them.
     """
     if not varying:
-        u, patch_index = lock_to_first_constant(x0, finish, h, limits, *table)
-        return None if patch_index < 0 else (u, patch_index)
+        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table)
+        return None if patch_index < 0 else (rows, patch_index)
     problem = problem_of(x0, finish, h, limits, *table)
     found, u = trivial_controls(problem)
     if found:
-        return u, 0
+        return sampled(x0, u, h, *table), 0
     rest_finish = at_rest(finish, problem)
     first, search = first_intersection(problem, rest_finish)
     if first < 0:
@@ -72,7 +73,7 @@ def lock_to_first(x0, finish, h, limits, table, varying):
         if pair is not None:
             (above, u_above), (below, u_below) = pair
             u, patch_index = blend(above, below, u_above, u_below, finish[0])
-            return correct_end(x0, u, finish, h, *table), patch_index
+            return sampled(x0, correct_end(x0, u, finish, h, *table), h, *table), patch_index
     return None
 
 
@@ -82,20 +83,21 @@ def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_tab
     problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
     found, u = trivial_controls(problem)
     if found:
-        return u, 0
+        return sampled(x0, u, h, theta0, dtheta, k_table, c_table), 0
     rest_finish = at_rest(finish, problem)
     n, search = first_intersection(problem, rest_finish)
     if n < 0:
-        return np.empty(0), -1
+        return np.empty((7, 0)), -1
     for every_side in (False, True):
         # For a rest finish the patch that first reached the finish in n samples and those of
         # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.
         rows = candidates(search, n, problem, rest_finish, not every_side, every_side)
         above, below = closest_pair(rows, finish[0])
         if above >= 0:
-            return blend(rows[above], rows[below], held_controls(n, rows[above], search),
-                         held_controls(n, rows[below], search), finish[0])
-    return np.empty(0), -1
+            u, patch_index = blend(rows[above], rows[below], held_controls(n, rows[above], search),
+                                   held_controls(n, rows[below], search), finish[0])
+            return sampled(x0, u, h, theta0, dtheta, k_table, c_table), patch_index
+    return np.empty((7, 0)), -1
 
 
 @njit(cache=True)

@@ -1,11 +1,8 @@
 """`plan`: validate, run lock to first, and return a `Trajectory`."""
 from __future__ import annotations
 
-import numpy as np
-
 from planner.errors import PlanningFailed
 from planner.lock_to_first import lock_to_first
-from planner.steps import sampled
 from planner.model import (AxisModel, Limits, State, require_finite, validate_dynamics, validate_limits,
                            validate_state)
 from planner.trajectory import Trajectory
@@ -35,21 +32,20 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
         found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, False)
         if found is None:
             raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
-        return trajectory_from_controls(x0, found[0], model, table, found[1])
+        return trajectory_from_rows(*found, model.h)
     for margin in VARYING_MARGINS:
         found = lock_to_first(x0, xf, float(model.h), limits.as_array() * (1.0 - margin), table, True)
         if found is not None:
-            trajectory = trajectory_from_controls(x0, found[0], model, table, found[1])
+            trajectory = trajectory_from_rows(*found, model.h)
             if trajectory.check(limits).feasible() and abs(trajectory.theta[-1] - finish.theta) <= 1e-6:
                 return trajectory
     raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
 
 
-def trajectory_from_controls(x0, u, model: AxisModel, table, patch_index: int = 0) -> Trajectory:
-    """Simulate u (N,) from x0 through the model's table and wrap it as a Trajectory."""
-    t, theta, omega, tau, u_held, k, c = sampled(np.asarray(x0, float), np.asarray(u, float), float(model.h), *table)
-    return Trajectory(t=t, theta=theta, omega=omega, tau=tau, u=u_held, h=float(model.h), patch_index=patch_index,
-                      k=k, c=c)
+def trajectory_from_rows(rows, patch_index: int, h: float) -> Trajectory:
+    """A Trajectory from the rows t, theta, omega, tau, u, k, c of `steps.sampled`."""
+    t, theta, omega, tau, u, k, c = rows
+    return Trajectory(t=t, theta=theta, omega=omega, tau=tau, u=u, h=float(h), patch_index=int(patch_index), k=k, c=c)
 
 
 def move_range(start: State, finish: State, limits: Limits, model: AxisModel) -> tuple[float, float]:
