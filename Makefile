@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test bench clean clean-cache
 
 venv: $(STAMP)
 
@@ -24,5 +24,10 @@ test: venv
 bench: venv
 	$(BIN)/axisrig bench plan
 
-clean:
+# numba's on-disk cache checks only the file of the function it caches, not the functions
+# it inlines from other modules: after editing a compiled module, drop the cache.
+clean-cache:
+	find planner drives ident sim_bus -name '*.nb[ic]' -delete
+
+clean: clean-cache
 	rm -rf $(VENV) out build *.egg-info
