@@ -182,21 +182,23 @@ def closest_pair(rows, theta_finish):
 @njit(cache=True)
 def _preferred(kind, other, rows, above, below):
     """kind before other: landing paths first, then the smaller gap, then the lower path indices."""
-    n_back = BACKWARD_FRAMES.shape[0]
-    keys = np.empty((2, 5))
-    for row, k in enumerate((kind, other)):
-        fi = k // (2 * n_back)
-        bi = k % n_back
-        lands = FORWARD_FRAMES[fi, 2] > 0 and BACKWARD_FRAMES[bi, 2] > 0
-        keys[row, 0] = 0.0 if lands else 1.0
-        keys[row, 1] = rows[above[k], 1] - rows[below[k], 1]
-        keys[row, 2] = fi
-        keys[row, 3] = bi
-        keys[row, 4] = (k // n_back) % 2
+    key = _preference(kind, rows, above, below)
+    other_key = _preference(other, rows, above, below)
     for i in range(5):
-        if keys[0, i] != keys[1, i]:
-            return keys[0, i] < keys[1, i]
+        if key[i] != other_key[i]:
+            return key[i] < other_key[i]
     return False
+
+
+@njit(cache=True, inline="always")
+def _preference(kind, rows, above, below):
+    """(touches, gap, forward path, backward path, sync sign index) of a kind, smaller first."""
+    n_back = BACKWARD_FRAMES.shape[0]
+    fi = kind // (2 * n_back)
+    bi = kind % n_back
+    lands = FORWARD_FRAMES[fi, 2] > 0 and BACKWARD_FRAMES[bi, 2] > 0
+    return (0.0 if lands else 1.0, rows[above[kind], 1] - rows[below[kind], 1], float(fi), float(bi),
+            float((kind // n_back) % 2))
 
 
 @njit(cache=True)

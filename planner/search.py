@@ -76,8 +76,9 @@ def new_search(length):
 
 @njit(cache=True)
 def _allocated(length, done, scans):
-    return (np.zeros((FORWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((FORWARD_FRAMES.shape[0], length)),
-            np.zeros((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.zeros((BACKWARD_FRAMES.shape[0], length)),
+    # unset until a side is computed (done), and only computed sides are read
+    return (np.empty((FORWARD_FRAMES.shape[0], length + 1, 3)), np.empty((FORWARD_FRAMES.shape[0], length)),
+            np.empty((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.empty((BACKWARD_FRAMES.shape[0], length)),
             done, scans)
 
 

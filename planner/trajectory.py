@@ -30,7 +30,10 @@ class LimitCheck:
         return bool(self.worst <= tolerance)
 
 
-@dataclass(frozen=True)
+# Not frozen: a frozen dataclass sets each field through object.__setattr__, microseconds
+# that count against planning within a fraction of a control cycle. eq=False: arrays have
+# no single truth value to compare by.
+@dataclass(eq=False)
 class Trajectory:
     """Samples t (s), theta (rad), omega (rad/s), tau (Nm), u (Nm/s), all of length N + 1.
 
