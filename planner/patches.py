@@ -41,7 +41,6 @@ ALL_FORWARD = np.arange(len(FORWARD_FRAMES))
 ALL_BACKWARD = np.arange(len(BACKWARD_FRAMES))
 
 
-
 @njit(cache=True, inline="always")
 def _keep(table, combo, value, fi, bi, p, q, u_sync, a, b):
     table[combo, 0] = value
