@@ -113,7 +113,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     or before) the finish; +-2 at the first patch at all. Patches are tried
     latest switch first (the p the push paths got furthest by). mirrored: the
     move is its own time reversal (`search.is_mirrored`), so only patches with
-    p >= j are looked at; (j, q, p) is the same patch mirrored, found first.
+    p >= j are looked at ((j, q, p) is the same patch mirrored), and from the
+    middle down first: its time-optimal trajectory is symmetric.
     Returns hi, lo: (COMBINATIONS, PATCH_FIELDS); value +inf / -inf where there is none.
     """
     hi = np.empty((COMBINATIONS, PATCH_FIELDS))
@@ -134,9 +135,14 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     cruise_b = np.empty(n_back, dtype=np.int64)
     for bi in backward_set:
         cruise_b[bi] = _cruise_start(bwd, bi)
+    p_top = min(n - 2, last_f)
+    p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
-        for p in range(min(n - 2, last_f), -1, -1):
+        for step in range(p_top + 1):
+            # p_first down to 0, then p_top down to p_first + 1
+            p = p_first - step if step <= p_first else p_top + p_first + 1 - step
+            after_next = p != p_first and p != p_top   # p + 1 was looked at just before
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
             x[2] = fwd[fi, p, 2]
@@ -163,7 +169,7 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                                          runs[si, bi, 0], runs[si, bi, 1])
                     runs[si, bi, 0] = first
                     runs[si, bi, 1] = last
-                    if (constant and cruise_f <= p < min(n - 2, last_f) and n - p - 3 - last >= cruise_b[bi]
+                    if (constant and after_next and cruise_f <= p and n - p - 3 - last >= cruise_b[bi]
                             and fwd[fi, p, 1] == bwd[bi, cruise_b[bi], 1] and fwd[fi, p, 2] == bwd[bi, cruise_b[bi], 2]):
                         # both paths cruise at one velocity over this whole run: its patches are those
                         # of p + 1, looked at just before, moved back a sample (same a, b and value)
