@@ -40,7 +40,8 @@ import numpy as np
 from numba import njit
 
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
-from planner.search import FIRST_FOUND, at_rest, cached_scan, first_intersection, patches, problem_of, sized
+from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
+                            problem_of, sized)
 from planner.steps import sampled, simulate
 from planner.varying import correct_end, refine_patch
 
@@ -124,14 +125,16 @@ def candidates(search, n, problem, rest_finish, first_found, every_side):
     will do if there is one (its patch reaches the finish, not necessarily the
     nearest). every_side: the patches of both sides, not only the finish's.
     """
-    side = 0 if every_side else (1 if problem[1][0] >= problem[0][0] else -1)
+    side = 0 if every_side else direction(problem)
     rows = np.empty((4 * COMBINATIONS, 1 + PATCH_FIELDS))
     found = 0
     for count in (n, n - 1):
         if count == n - 1 and not (rest_finish and n > 2):
             continue
-        kept, hi, lo = cached_scan(search, count, side, FIRST_FOUND)
-        if not (kept and first_found and rest_finish and count == n):
+        kept = False
+        if first_found and rest_finish and count == n:
+            kept, hi, lo = cached_scan(search, count, side, FIRST_FOUND)
+        if not kept:
             hi, lo = patches(search, count, side, 0, problem)
         for table in (hi, lo):
             for i in range(table.shape[0]):

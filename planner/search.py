@@ -198,7 +198,8 @@ def patches(search, n, side, stop, problem):
 
 
 @njit(cache=True)
-def _direction(problem):
+def direction(problem):
+    """The finish's side: +1 when it lies ahead of the start (or on it), -1 behind."""
     return 1 if problem[1][0] >= problem[0][0] else -1
 
 
@@ -213,7 +214,7 @@ def reaches(search, n, estimate, problem):
     look only at the first patch at all (latest switch first, usually the
     furthest): a reach is still certain, a shortfall only an estimate.
     """
-    d = _direction(problem)
+    d = direction(problem)
     above, below = patches(search, n, d, 2 * d if estimate else d, problem)
     reached, short = (above, below) if d > 0 else (below, above)
     if _any_finite(reached):
@@ -225,7 +226,7 @@ def reaches(search, n, estimate, problem):
 def falls_short(search, n, rest_finish, problem):
     """Some trajectory of n samples ends on the near side of the finish: a patch of either
     side, or for a rest finish a patch of n - 1 samples held one sample at the finish."""
-    d = _direction(problem)
+    d = direction(problem)
     for count in (n - 1, n):
         if count == n - 1 and not rest_finish:
             continue
@@ -241,7 +242,7 @@ def falls_short(search, n, rest_finish, problem):
 @njit(cache=True)
 def _top_speed(search, n, problem):
     """The largest |omega| (rad/s) on the finish side's forward paths' first n samples."""
-    d = _direction(problem)
+    d = direction(problem)
     _compute_side(search, d, problem)
     top = 0.0
     for i in side_sets(d)[0]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planner.random_cases import thesis_cases
+from planner.search import first_intersection, problem_of, sized
 from planner.steps import frame_limits, push_path, push_up_control, velocity_peak, zoh_step
 from planner.sync import window_controls
 
@@ -92,9 +94,6 @@ def test_time_reversal_gives_the_stepped_backward_paths_and_the_same_sample_coun
     """A rest-to-rest move with symmetric torque limits and no external torque is its own time
     reversal (planner.search): the backward paths reflected from the forward ones equal those
     stepped from the finish, and the search that uses it finds the same N (thesis cases)."""
-    from planner.random_cases import thesis_cases
-    from planner.search import first_intersection, problem_of, sized
-
     for case in thesis_cases():
         limits = np.array([case.limits[name] for name in ("u_min", "u_max", "tau_min", "tau_max", "w_min", "w_max")])
         args = (np.array(case.start), np.array(case.finish), case.h, limits, 0.0, 1.0, np.array([case.k]),
