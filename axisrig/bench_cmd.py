@@ -1,4 +1,4 @@
-"""`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/benchmark.py)."""
+"""`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/references/benchmark.py)."""
 from __future__ import annotations
 
 import argparse
@@ -24,8 +24,8 @@ def _repeats(text: str) -> int:
 
 
 def register(subparsers) -> None:
-    from planner.benchmark import DEFAULT_CASES, DEFAULT_REPEATS
-    from planner.random_cases import DEFAULT_SEED
+    from planner.references.benchmark import DEFAULT_CASES, DEFAULT_REPEATS
+    from planner.references.random_cases import DEFAULT_SEED
 
     bench = subparsers.add_parser("bench", help="benchmarks")
     which = bench.add_subparsers(dest="benchmark", required=True)
@@ -42,7 +42,7 @@ def register(subparsers) -> None:
 
 
 def run_plan(args) -> int:
-    from planner.benchmark import format_report, run_benchmark
+    from planner.references.benchmark import format_report, run_benchmark
 
     report = run_benchmark(args.cases, args.seed, args.repeats, with_lp=not args.no_lp,
                            progress=lambda message: print(f"bench plan: {message}", file=sys.stderr, flush=True))

@@ -15,8 +15,8 @@ from planner import AxisModel, Limits, State, plan
 from planner.deadbeat import follow_deadbeat, resimulated_check
 from planner.model_file import load_model
 from planner.plots import four_panels
-from planner.random_cases import thesis_cases
-from planner.ruckig_reference import ruckig_profile, ruckig_worst_case
+from planner.references.random_cases import thesis_cases
+from planner.references.ruckig_reference import ruckig_profile, ruckig_worst_case
 
 EXAMPLE_MODEL = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples", "gravity_axis.yaml")
 

@@ -9,7 +9,7 @@ import numpy as np
 from axisrig.errors import UserError
 from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.approaches import APPROACHES, THESIS_SAMPLE_AHEAD_H, THESIS_TIME_CONSTANTS_H, run_approach
-from planner.control_signal import THESIS_TEST_VALUES
+from planner.approaches.control_signal import THESIS_TEST_VALUES
 from planner.model_file import load_model
 
 # The thesis' first cases (4.6): u 100 Nm/s, tau 0.5 Nm, omega 2 rad/s, I 0.1 kg m^2, G 33, h 0.4 ms.
@@ -242,7 +242,7 @@ def _warm_up() -> None:
 
 def _plot(path: str, trajectory, start: State, finish: State, limits: Limits, model: AxisModel) -> None:
     from planner.plots import four_panels
-    from planner.ruckig_reference import ruckig_profile
+    from planner.references.ruckig_reference import ruckig_profile
 
     reference = None
     if not model.varying:

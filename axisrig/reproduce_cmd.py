@@ -12,7 +12,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from planner.reproduction import reproduce
+    from planner.approaches.reproduction import reproduce
 
     rows = reproduce(args.out)
     flagged = sum(row.disagrees for row in rows)

@@ -8,11 +8,11 @@ import pytest
 
 from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.approaches import APPROACHES, run_approach
-from planner.closed_loop import THETA_TOLERANCE_RAD, braking_paths, deadbeat_feasible
-from planner.control_signal import choose_test_value
+from planner.approaches.closed_loop import THETA_TOLERANCE_RAD, braking_paths, deadbeat_feasible
+from planner.approaches.control_signal import choose_test_value
 from planner.deadbeat import deadbeat_gain
-from planner.limited_steps import LimitedAxis
-from planner.state_feedback import pole_placement_gain
+from planner.approaches.limited_steps import LimitedAxis
+from planner.approaches.state_feedback import pole_placement_gain
 from planner.trajectory import check_limits
 
 H = 4e-4

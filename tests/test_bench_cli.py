@@ -6,7 +6,7 @@ import json
 import pytest
 
 from axisrig.cli import main
-from planner.benchmark import columns
+from planner.references.benchmark import columns
 
 THESIS_IDS = ["thesis-0.0001rad", "thesis-0.03rad", "thesis-0.05rad", "thesis-1rad"]
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from planner import AxisModel, Limits, State, plan
-from planner.discrete_optimum import check_limits, discrete_optimum
-from planner.random_cases import random_cases
+from planner.references.discrete_optimum import check_limits, discrete_optimum
+from planner.references.random_cases import random_cases
 
 CASES = random_cases(200, seed=2)
 

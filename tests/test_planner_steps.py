@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.random_cases import thesis_cases
+from planner.references.random_cases import thesis_cases
 from planner.search import first_intersection, problem_of, sized
 from planner.steps import frame_limits, push_path, push_up_control, velocity_peak, zoh_step
 from planner.sync import window_controls

@@ -10,7 +10,7 @@ from axisrig.plan_cmd import rest_state
 from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.deadbeat import resimulated_check
 from planner.model_file import gravity_torque, load_model
-from planner.ruckig_reference import ruckig_worst_case
+from planner.references.ruckig_reference import ruckig_worst_case
 
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravity_axis.yaml")
 LIMITS = Limits.symmetric(u_max=2000.0, tau_max=10.0, w_max=30.0)

@@ -12,11 +12,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from planner.discrete_optimum import check_limits, discrete_optimum, input_for_samples, zoh_simulate
+from planner.references.discrete_optimum import check_limits, discrete_optimum, input_for_samples, zoh_simulate
 from planner.errors import PlannerInputError
-from planner.random_cases import Case, random_cases, thesis_cases
-from planner.reference_inputs import braking_velocity, is_recoverable
-from planner.ruckig_reference import ruckig_profile, ruckig_worst_case
+from planner.references.random_cases import Case, random_cases, thesis_cases
+from planner.references.reference_inputs import braking_velocity, is_recoverable
+from planner.references.ruckig_reference import ruckig_profile, ruckig_worst_case
 
 THESIS_SAMPLES = {"thesis-0.0001rad": 12, "thesis-0.03rad": 82, "thesis-0.05rad": 106, "thesis-1rad": 119}
 FEASIBLE = 1e-9  # largest relative limit violation accepted (issue 2)

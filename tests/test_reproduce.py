@@ -6,7 +6,7 @@ import re
 import pytest
 
 from axisrig.cli import main
-from planner.reproduction import FIGURES
+from planner.approaches.reproduction import FIGURES
 
 
 def run(capsys, *argv):

@@ -78,7 +78,7 @@ def braking_velocity(state, limits, k: float, c: float, h: float = 0.0, backward
     Forward (a start): the velocity reached while braking the torque to -c.
     backward=True (a finish): the velocity the axis had before ramping up to
     the finish torque. h > 0 (s) adds the ZOH margin k |tau + c| h / 2 in
-    the direction of the drift. The rule and its reason: planner.random_cases.
+    the direction of the drift. The rule and its reason: planner.references.random_cases.
     """
     s, lim = as_state(state), as_limits(limits)
     a = k * (s.tau + c)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import ruckig
 
-from planner.reference_inputs import AxisState, LimitValues, as_limits, as_state
+from planner.references.reference_inputs import AxisState, LimitValues, as_limits, as_state
 
 
 @dataclass

@@ -17,7 +17,7 @@ import os
 from dataclasses import dataclass, field
 
 from planner.approaches import run_approach
-from planner.closed_loop import ApproachResult
+from planner.approaches.closed_loop import ApproachResult
 from planner.model import AxisModel, Limits, State
 from planner.plan import plan
 from planner.plots import four_panels
@@ -152,7 +152,7 @@ INTRODUCTION = (
     "dynamics which can become very complicated to analyse'). Their settling times therefore depend "
     "on details the thesis does not print (its Maple syncTau, its exact velocity-limit handling); the "
     "column 'one-sided sync' reruns each with the thesis' synchronisation (u_sync of Eq. 2.73 only, "
-    "`planner.limited_steps`) to show how much one such detail moves them. Lock to first has no "
+    "`planner.approaches.limited_steps`) to show how much one such detail moves them. Lock to first has no "
     "feedback and equals the time-optimal reference exactly, as in the thesis.")
 
 
@@ -225,7 +225,7 @@ def plot_row(folder: str, row: Row) -> str:
     start, finish = State(0.0), State(f.step_rad)
     reference = plan(start, finish, f.limits, THESIS_AXIS)
     if f.approach == "lock-to-first":
-        from planner.ruckig_reference import ruckig_profile
+        from planner.references.ruckig_reference import ruckig_profile
 
         k, c = THESIS_AXIS.k_and_c(0.0)
         overlay = ruckig_profile((0.0, 0.0, 0.0), (f.step_rad, 0.0, 0.0),

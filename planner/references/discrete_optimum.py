@@ -60,7 +60,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from planner.errors import PlannerInputError
-from planner.reference_inputs import AxisState, LimitValues, as_limits, as_state, braking_velocity, is_recoverable
+from planner.references.reference_inputs import AxisState, LimitValues, as_limits, as_state, braking_velocity, is_recoverable
 
 # Interior points of each step (fractions of h) where the LP checks omega.
 OMEGA_CHECK_FRACTIONS = (0.25, 0.5, 0.75)

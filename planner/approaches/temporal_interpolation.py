@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from planner.closed_loop import (ApproachResult, braking_paths, deadbeat_control, move_direction,
+from planner.approaches.closed_loop import (ApproachResult, braking_paths, deadbeat_control, move_direction,
                                  run_closed_loop, sync_parameters, validated_axis)
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State

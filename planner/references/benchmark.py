@@ -1,7 +1,7 @@
 """The planner benchmark behind `axisrig bench plan`: lock to first against ruckig and the discrete optimum.
 
 One run measures, on the thesis cases and on seeded random cases
-(`planner.random_cases`):
+(`planner.references.random_cases`):
 
 - planning time per case: the median (and the best, shown for the thesis
   cases) of `repeats` calls timed with time.perf_counter, after a warm-up
@@ -30,10 +30,10 @@ import numpy as np
 import ruckig
 
 from planner import AxisModel, Limits, State, plan
-from planner.discrete_optimum import check_limits, discrete_optimum
-from planner.random_cases import DEFAULT_SEED, Case, random_cases, thesis_cases
-from planner.reference_inputs import as_state
-from planner.ruckig_reference import ruckig_input
+from planner.references.discrete_optimum import check_limits, discrete_optimum
+from planner.references.random_cases import DEFAULT_SEED, Case, random_cases, thesis_cases
+from planner.references.reference_inputs import as_state
+from planner.references.ruckig_reference import ruckig_input
 
 TARGET_MEDIAN_S = 1e-4  # Must show 3: lock to first on the thesis cases, median <= 0.1 ms
 TARGET_P99_S = 4e-4  # and p99 <= 0.4 ms (one control cycle)

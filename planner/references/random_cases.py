@@ -14,7 +14,7 @@ when a > 0, u_max when a < 0) still changes omega by k (tau + c) |tau + c| /
 A finish must be reachable from inside the limits: the same check in backward
 time, where the torque ramps away from -c with the opposite sign (u_max when
 a > 0, u_min when a < 0): w_min <= omega - k (tau + c) |tau + c| / (2 |u|) <= w_max.
-`braking_velocity` (planner.reference_inputs) gives that velocity; the
+`braking_velocity` (planner.references.reference_inputs) gives that velocity; the
 planner and the LP reference refuse states that break the rule. On the grid,
 ZOH braking can overshoot the continuous value by up to k |tau + c| h / 2
 (the last, partial ramp is spread over a whole step); `braking_velocity(...,
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.reference_inputs import LIMIT_NAMES, AxisState, LimitValues, as_limits, is_recoverable
+from planner.references.reference_inputs import LIMIT_NAMES, AxisState, LimitValues, as_limits, is_recoverable
 
 THESIS_GEAR = 33.0
 THESIS_INERTIA = 0.1  # kg m^2

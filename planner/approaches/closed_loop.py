@@ -21,7 +21,7 @@ import numpy as np
 
 from planner.deadbeat import deadbeat_gain
 from planner.errors import PlannerInputError
-from planner.limited_steps import LimitedAxis, braking_path
+from planner.approaches.limited_steps import LimitedAxis, braking_path
 from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
 from planner.trajectory import Trajectory
 

@@ -5,18 +5,23 @@
 finish at its last sample by construction, the three closed-loop approaches
 settle or report reached = False within max_samples (default: a multiple of
 lock to first's sample count, `closed_loop.default_bound`).
+
+This package holds the thesis' other approaches, the ones lock to first is
+compared with (temporal interpolation, state feedback, control signal on
+limited steps in a closed loop), and the reproduction of that comparison.
+They are not the planner: product code plans with `planner.plan`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from planner.closed_loop import ApproachResult, default_bound, validate_bound
-from planner.control_signal import THESIS_TEST_VALUES, control_signal
+from planner.approaches.closed_loop import ApproachResult, default_bound, validate_bound
+from planner.approaches.control_signal import THESIS_TEST_VALUES, control_signal
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 from planner.plan import plan
-from planner.state_feedback import state_feedback
-from planner.temporal_interpolation import temporal_interpolation
+from planner.approaches.state_feedback import state_feedback
+from planner.approaches.temporal_interpolation import temporal_interpolation
 
 APPROACHES = ["lock-to-first", "temporal-interpolation", "state-feedback", "control-signal-1", "control-signal-2"]
 # The thesis' parameters, in samples h (3.4, 4.7, 4.8).
