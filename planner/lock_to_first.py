@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from planner.duration_bound import least_samples
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
 from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
                             problem_of, sized)
@@ -58,14 +59,15 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     tau, u, k, c), or None when no sample count up to MAX_SAMPLES connects them.
     """
     if not varying:
-        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table)
+        bound = least_samples(x0, finish, h, limits, table[2][0], table[3][0])
+        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound)
         return None if patch_index < 0 else (rows, patch_index)
     problem = problem_of(x0, finish, h, limits, *table)
     found, u = trivial_controls(problem)
     if found:
         return sampled(x0, u, h, *table), 0
     rest_finish = at_rest(finish, problem)
-    first, search = first_intersection(problem, rest_finish)
+    first, search = first_intersection(problem, rest_finish, 0)
     if first < 0:
         return None
     for n in range(first, first + VARYING_EXTRA_SAMPLES + 1):
@@ -79,14 +81,17 @@ def lock_to_first(x0, finish, h, limits, table, varying):
 
 
 @njit(cache=True)
-def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
-    """`lock_to_first` for constant dynamics, as one compiled call; patch index -1 when none is found."""
+def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table, bound):
+    """`lock_to_first` for constant dynamics, as one compiled call; patch index -1 when none is found.
+
+    bound: a sample count no trajectory beats (`duration_bound.least_samples`; 0: none known).
+    """
     problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
     found, u = trivial_controls(problem)
     if found:
         return sampled(x0, u, h, theta0, dtheta, k_table, c_table), 0
     rest_finish = at_rest(finish, problem)
-    n, search = first_intersection(problem, rest_finish)
+    n, search = first_intersection(problem, rest_finish, bound)
     if n < 0:
         return np.empty((7, 0)), -1
     for every_side in (False, True):
@@ -104,7 +109,8 @@ def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_tab
 @njit(cache=True)
 def trivial_controls(problem):
     """(found, u) for a finish equal to the start (no control) or reached by one control."""
-    x0, finish, h, limits, theta0, dtheta, k_table, c_table = problem[:8]
+    x0, finish, h, limits = problem.x0, problem.finish, problem.h, problem.limits
+    theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
     if np.max(np.abs(x0 - finish)) <= 1e-12:
         return True, np.empty(0)
     u = np.array([(finish[2] - x0[2]) / h])
@@ -209,7 +215,7 @@ def held_controls(n, row, search):
     """n controls of a candidate row, held at the finish (u = 0) after its own count."""
     count = int(row[0])
     u = np.zeros(n)
-    u[:count] = patch_controls(count, row[1:], search[1], search[3])
+    u[:count] = patch_controls(count, row[1:], search.fwd_u, search.bwd_u)
     return u
 
 
@@ -233,14 +239,15 @@ def _refined_pair(search, n, problem, rest_finish):
     the finish; else the held-parameter ones are interpolated and the end
     corrected (`correct_end`). Patches of both sides are tried last.
     """
-    finish, h, limits, theta0, dtheta, k_table, c_table = problem[1:8]
+    finish, h, limits = problem.finish, problem.h, problem.limits
+    theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
     for every_side in (False, True):
         rows = candidates(search, n, problem, rest_finish, False, every_side)
         exact, exact_u = [], []
         for row in rows:
             frame = BACKWARD_FRAMES[int(row[3])]
             refined = row.copy()
-            ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search[0], search[1], finish, frame[0],
+            ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search.fwd, search.fwd_u, finish, frame[0],
                                              frame[2] > 0, h, limits, theta0, dtheta, k_table, c_table)
             if ok:
                 exact.append(refined)

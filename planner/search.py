@@ -1,7 +1,7 @@
 """The least sample count at which patches of the forward and backward paths bracket the finish.
 
 The whole search is compiled (numba), so that planning one axis is one call.
-Its state is a tuple, `search`:
+Its state is a named tuple, `Search`:
 
     (fwd, fwd_u, bwd, bwd_u, done, scans)
 
@@ -10,17 +10,38 @@ fwd, bwd: (paths, L + 1, 3) real states of the forward and backward push paths
 done: which side's paths are computed ([0] up, [1] down); scans: the last
 CACHE_SLOTS patch scans (`patches.best_patches`) by (N, side, kind), kind
 COMPLETE for a scan that looked at every patch, FIRST_FOUND for one that
-stopped at the first patch it sought: (keys (slots, 3), hi, lo, [next slot]).
+stopped at the first patch it sought: `Scans` (keys (slots, 3), his, los, next_slot [1]).
 
 The side of the finish (up when it lies ahead) is the one whose paths must
 reach it; the other side's paths are computed only if the finish's own paths
 cannot also end short of it.
 
-The problem is a tuple too: (x0, finish, h, limits, theta0, dtheta, k[], c[], tol,
-mirrored), states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min,
+The problem is a named tuple too, `Problem`: (x0, finish, h, limits, theta0, dtheta,
+k_table, c_table, tol, mirrored), states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min,
 tau_max, w_min, w_max] (Nm/s, Nm, rad/s), the dynamics table of
 `AxisModel.dynamics_table`, tol (rad), the rounding within which a patch ends on
 the finish, and mirrored (`is_mirrored`).
+
+Where the search starts. No sample count below a lower bound can connect start
+and finish, so none needs a scan: the least count found from the bound upward
+is the least of all, the same optimality as a search from two samples (the LP
+discrete optimum on every seeded case). The largest of three bounds counts: the
+distance over the top speed; for a rest-to-rest move the double- and
+triple-integrator times (`samples_lower_bound`); and for constant dynamics
+ruckig's continuous time-optimal duration T (`planner.duration_bound`): every
+trajectory on the grid is also a continuous jerk-limited one within the same
+limits, so N h >= T, N >= ceil(T / h).
+
+Why the cost is linear in the move. One scan of n samples
+(`patches.best_patches`) looks at each switch sample p once, and at each p at a
+run of sync lengths q no longer than the torque range over u h, whatever n;
+the paths cost a step per sample. ruckig's bound lies 0 or 1 below the answer
+(DESIGN.md, "A lower bound on the sample count"), so a moving finish, whose
+counts are scanned one by one upward (reach is not monotone there: the axis
+cannot wait at a moving finish), needs one or two counts, and a rest finish's
+jump search (`first_intersection`) checks the bound and lands. Without that
+bound (varying dynamics, or no answer from ruckig) a moving finish costs one
+scan per count between the top-speed bound and N.
 
 Time reversal. Run backward in time and mirrored, an axis with constant
 dynamics, no external torque and symmetric torque limits obeys the same
@@ -33,6 +54,7 @@ then steps the forward paths only and looks at the patches with p >= j.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -49,13 +71,17 @@ MIN_LENGTH = 16  # samples of path allocated at least
 COMPLETE = 0
 FIRST_FOUND = 1
 
+Problem = namedtuple("Problem", "x0 finish h limits theta0 dtheta k_table c_table tol mirrored")
+Search = namedtuple("Search", "fwd fwd_u bwd bwd_u done scans")
+Scans = namedtuple("Scans", "keys his los next_slot")
+
 
 @njit(cache=True)
 def problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table):
     """The problem tuple, with the rounding tolerance of its positions."""
     tol = 1e-12 * max(1.0, abs(finish[0]), abs(x0[0]))
     mirrored = is_mirrored(x0, finish, limits, k_table, c_table)
-    return x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol, mirrored
+    return Problem(x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol, mirrored)
 
 
 @njit(cache=True)
@@ -69,23 +95,23 @@ def is_mirrored(x0, finish, limits, k_table, c_table):
 @njit(cache=True)
 def new_search(length):
     """A search with room for paths of length samples and nothing computed yet."""
-    scans = (np.full((CACHE_SLOTS, 3), -1, dtype=np.int64), np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)),
-             np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)), np.zeros(1, dtype=np.int64))
+    scans = Scans(np.full((CACHE_SLOTS, 3), -1, dtype=np.int64), np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)),
+                  np.empty((CACHE_SLOTS, COMBINATIONS, PATCH_FIELDS)), np.zeros(1, dtype=np.int64))
     return _allocated(length, np.zeros(2, dtype=np.bool_), scans)
 
 
 @njit(cache=True)
 def _allocated(length, done, scans):
     # unset until a side is computed (done), and only computed sides are read
-    return (np.empty((FORWARD_FRAMES.shape[0], length + 1, 3)), np.empty((FORWARD_FRAMES.shape[0], length)),
-            np.empty((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.empty((BACKWARD_FRAMES.shape[0], length)),
-            done, scans)
+    return Search(np.empty((FORWARD_FRAMES.shape[0], length + 1, 3)), np.empty((FORWARD_FRAMES.shape[0], length)),
+                  np.empty((BACKWARD_FRAMES.shape[0], length + 1, 3)), np.empty((BACKWARD_FRAMES.shape[0], length)),
+                  done, scans)
 
 
 @njit(cache=True)
 def cached_scan(search, n, side, kind):
     """(found, hi, lo): a copy of the latest scan of n samples on side of this kind, if one is kept."""
-    keys, his, los, next_slot = search[5]
+    keys, his, los, next_slot = search.scans
     for age in range(1, CACHE_SLOTS + 1):
         slot = (next_slot[0] - age) % CACHE_SLOTS
         if keys[slot, 0] == n and keys[slot, 1] == side and keys[slot, 2] == kind:
@@ -95,7 +121,7 @@ def cached_scan(search, n, side, kind):
 
 @njit(cache=True)
 def _keep_scan(search, n, side, kind, hi, lo):
-    keys, his, los, next_slot = search[5]
+    keys, his, los, next_slot = search.scans
     slot = next_slot[0] % CACHE_SLOTS
     next_slot[0] += 1
     keys[slot, 0] = n
@@ -108,11 +134,11 @@ def _keep_scan(search, n, side, kind, hi, lo):
 @njit(cache=True)
 def sized(search, n, problem):
     """The search with paths of at least n samples: grown by doubling, computed sides recomputed."""
-    length = search[0].shape[1] - 1
+    length = search.fwd.shape[1] - 1
     if n <= length:
         return search
-    done = search[4].copy()
-    grown = _allocated(max(2 * length, n, MIN_LENGTH), np.zeros(2, dtype=np.bool_), search[5])
+    done = search.done.copy()
+    grown = _allocated(max(2 * length, n, MIN_LENGTH), np.zeros(2, dtype=np.bool_), search.scans)
     for index in range(2):
         if done[index]:
             _compute_side(grown, 1 - 2 * index, problem)
@@ -132,8 +158,9 @@ def side_sets(side):
 @njit(cache=True)
 def _compute_side(search, side, problem):
     """Push paths of the side(s) not yet computed, over the paths' whole length."""
-    fwd, fwd_u, bwd, bwd_u, done = search[0], search[1], search[2], search[3], search[4]
-    x0, finish, h, limits, theta0, dtheta, k_table, c_table = problem[:8]
+    fwd, fwd_u, bwd, bwd_u, done = search.fwd, search.fwd_u, search.bwd, search.bwd_u, search.done
+    x0, finish, h, limits = problem.x0, problem.finish, problem.h, problem.limits
+    theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
     length = fwd_u.shape[1]
     for index in range(2):
         if done[index] or (side != 0 and side != 1 - 2 * index):
@@ -145,7 +172,7 @@ def _compute_side(search, side, problem):
                                          k_table, c_table, frame[2] > 0)
         for i in backward_set:
             frame = BACKWARD_FRAMES[i]
-            if problem[9]:
+            if problem.mirrored:
                 _reflect(fwd, fwd_u, REFLECTIONS[i], bwd, bwd_u, i, x0[0], finish[0])
             else:
                 bwd[i], bwd_u[i] = push_path(finish, length, frame[0], frame[1], h, limits, theta0, dtheta,
@@ -184,9 +211,9 @@ def patches(search, n, side, stop, problem):
         return hi, lo
     _compute_side(search, side, problem)
     forward_set, backward_set = side_sets(side)
-    x0, finish, h, limits, theta0, dtheta, k_table, c_table, tol, mirrored = problem
-    hi, lo = best_patches(n, search[0], search[2], forward_set, backward_set, stop, finish[0], h, limits,
-                          theta0, dtheta, k_table, c_table, tol, mirrored)
+    hi, lo = best_patches(n, search.fwd, search.bwd, forward_set, backward_set, stop, problem.finish[0], problem.h,
+                          problem.limits, problem.theta0, problem.dtheta, problem.k_table, problem.c_table,
+                          problem.tol, problem.mirrored)
     # a scan that stops early is partial; one that found nothing to stop at looked at everything
     reaching = hi if stop > 0 else lo
     sought = _any_finite(reaching) if abs(stop) == 1 else _any_finite(hi) or _any_finite(lo)
@@ -200,7 +227,7 @@ def patches(search, n, side, stop, problem):
 @njit(cache=True)
 def direction(problem):
     """The finish's side: +1 when it lies ahead of the start (or on it), -1 behind."""
-    return 1 if problem[1][0] >= problem[0][0] else -1
+    return 1 if problem.finish[0] >= problem.x0[0] else -1
 
 
 @njit(cache=True)
@@ -219,7 +246,7 @@ def reaches(search, n, estimate, problem):
     reached, short = (above, below) if d > 0 else (below, above)
     if _any_finite(reached):
         return True, 0.0
-    return False, np.min(np.abs(short[:, 0] - problem[1][0]))
+    return False, np.min(np.abs(short[:, 0] - problem.finish[0]))
 
 
 @njit(cache=True)
@@ -247,21 +274,24 @@ def _top_speed(search, n, problem):
     top = 0.0
     for i in side_sets(d)[0]:
         for s in range(n + 1):
-            top = max(top, abs(search[0][i, s, 1]))
+            top = max(top, abs(search.fwd[i, s, 1]))
     return top
 
 
 @njit(cache=True)
 def at_rest(x, problem):
     """No velocity and no acceleration (within rounding of the torque range)."""
-    limits, theta0, dtheta, k_table, c_table = problem[3:8]
-    _, c = k_c_at(x[0], theta0, dtheta, k_table, c_table)
-    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (limits[3] - limits[2])
+    _, c = k_c_at(x[0], problem.theta0, problem.dtheta, problem.k_table, problem.c_table)
+    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (problem.limits[3] - problem.limits[2])
 
 
 @njit(cache=True)
-def first_intersection(problem, rest_finish):
+def first_intersection(problem, rest_finish, bound):
     """(n, search): the least sample count whose patches bracket the finish position (n = -1: none).
+
+    bound: a sample count no trajectory can beat (`duration_bound`, ruckig's
+    continuous optimum; 0 when there is none); the search starts there
+    (module docstring, "Where the search starts").
 
     Rest finish: whether the finish's side reaches the finish is monotone in n
     (one can wait at the finish), so from a lower bound the search jumps by the
@@ -269,20 +299,20 @@ def first_intersection(problem, rest_finish):
     if needed. Otherwise the counts are scanned upward from the distance over
     the top speed (they may have gaps).
     """
-    x0, finish, h, limits = problem[:4]
+    x0, finish, h, limits = problem.x0, problem.finish, problem.h, problem.limits
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
-    low = max(2, int(abs(finish[0] - x0[0]) / (max(limits[5], -limits[4]) * h)))
+    low = max(2, bound, int(abs(finish[0] - x0[0]) / (max(limits[5], -limits[4]) * h)))
+    if rest_finish and at_rest(x0, problem):
+        low = max(low, samples_lower_bound(x0, finish, h, limits, problem.k_table, problem.c_table))
+    # Room for a little more than the bound: the answer mostly lies there, and paths cost per
+    # sample. ruckig's bound is mostly the answer itself (module docstring); the others are looser.
+    search = new_search(low + (low // 16 if bound > 0 else low // 4) + MIN_LENGTH)
     if not rest_finish:
-        search = new_search(max(MIN_LENGTH, low + MIN_LENGTH))
         for n in range(low, MAX_SAMPLES):
             search = sized(search, n, problem)
             if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
                 return n, search
         return -1, search
-    if at_rest(x0, problem):
-        low = max(low, samples_lower_bound(x0, finish, h, limits, problem[6], problem[7]))
-    # room for a quarter more than the bound: the answer mostly lies there, and paths cost per sample
-    search = new_search(int(1.25 * low) + MIN_LENGTH)
     # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
     reached, shortfall = reaches(search, low, True, problem)
     high = low

@@ -99,14 +99,14 @@ def test_time_reversal_gives_the_stepped_backward_paths_and_the_same_sample_coun
         args = (np.array(case.start), np.array(case.finish), case.h, limits, 0.0, 1.0, np.array([case.k]),
                 np.array([case.tau_ext]))
         mirrored = problem_of(*args)
-        assert mirrored[9]
-        stepped = mirrored[:9] + (False,)
-        n_mirrored, search_mirrored = first_intersection(mirrored, True)
-        n_stepped, search_stepped = first_intersection(stepped, True)
+        assert mirrored.mirrored
+        stepped = mirrored._replace(mirrored=False)
+        n_mirrored, search_mirrored = first_intersection(mirrored, True, 0)
+        n_stepped, search_stepped = first_intersection(stepped, True, 0)
         assert n_mirrored == n_stepped
-        length = max(search_mirrored[2].shape[1], search_stepped[2].shape[1]) - 1
+        length = max(search_mirrored.bwd.shape[1], search_stepped.bwd.shape[1]) - 1
         search_mirrored = sized(search_mirrored, length, mirrored)
         search_stepped = sized(search_stepped, length, stepped)
         up = [0, 2]  # the backward paths of a move up (patches.UP_BACKWARD)
-        np.testing.assert_allclose(search_mirrored[2][up], search_stepped[2][up], rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(search_mirrored[3][up], search_stepped[3][up])
+        np.testing.assert_allclose(search_mirrored.bwd[up], search_stepped.bwd[up], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(search_mirrored.bwd_u[up], search_stepped.bwd_u[up])
