@@ -24,6 +24,11 @@ from planner.errors import PlannerInputError
 
 ParameterOfTheta = Union[float, Callable[[float], float]]
 
+# Every limit, inertia, gear and h has a magnitude within this range (SI units), positions at
+# most its top. Products of up to four of them (k u h^3, k tau^2 / u, ...) then stay far
+# inside the float range, and 1e12 rad/s or Nm/s is beyond any servo axis.
+NUMERIC_RANGE = (1e-12, 1e12)
+
 # Points of the table a position-dependent I or tau_ext is sampled onto. Linear
 # interpolation error is about (span/points)^2 f''/8: 1e-10 relative for 1 rad.
 TABLE_POINTS = 65537
@@ -83,10 +88,17 @@ class AxisModel:
         return callable(self.inertia) or callable(self.tau_ext)
 
     def k_and_c(self, theta: float) -> tuple[float, float]:
-        """The true G/I (1/(kg m^2)) and tau_ext (Nm) at theta, straight from the model."""
+        """The true G/I (1/(kg m^2)) and tau_ext (Nm) at theta, straight from the model.
+
+        PlannerInputError for an inertia or gear outside the numeric range
+        (`require_in_range`), so that G/I is never a division by zero or an overflow.
+        """
         inertia = self.inertia(theta) if callable(self.inertia) else self.inertia
         tau_ext = self.tau_ext(theta) if callable(self.tau_ext) else self.tau_ext
-        return self.gear / inertia, tau_ext
+        where = f" at theta = {theta:.6g} rad" if self.varying else ""
+        inertia = require_in_range("inertia", inertia, "kg m^2", positive=True, where=where)
+        tau_ext = require_finite("tau_ext", tau_ext)   # bounded by the torque limits (Eq. 2.34)
+        return require_in_range("gear", self.gear, "", positive=True) / inertia, tau_ext
 
     def dynamics_table(self, theta_low: float, theta_high: float) -> tuple[float, float, np.ndarray, np.ndarray]:
         """(theta_0, dtheta, k[], c[]) on a uniform grid; one point when nothing varies.
@@ -117,17 +129,31 @@ def _on_grid(parameter: ParameterOfTheta, grid: np.ndarray) -> np.ndarray:
 def require_finite(field: str, value) -> float:
     try:
         number = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise PlannerInputError(field, value, "must be a number") from None
     if not math.isfinite(number):
         raise PlannerInputError(field, value, "must be a finite number")
     return number
 
 
+def require_in_range(field: str, value, unit: str, positive: bool = False, where: str = "") -> float:
+    """A finite number whose magnitude is 0 or within NUMERIC_RANGE (> 0 if positive), in SI units."""
+    number = require_finite(field, value)
+    unit = f" {unit}" if unit else ""
+    if positive and not number > 0:
+        raise PlannerInputError(field, value, f"must be > 0{unit}{where}")
+    low, high = NUMERIC_RANGE
+    if number != 0 and not low <= abs(number) <= high:
+        raise PlannerInputError(field, value, f"must have a magnitude within [{low:g}, {high:g}]{unit}{where} "
+                                              "(the planner's numeric range)")
+    return number
+
+
 def validate_limits(limits: Limits) -> None:
     """Thesis Eq. 2.34 for the signs; tau_ext is checked along the move by `validate_dynamics`."""
+    units = {"u": "Nm/s", "tau": "Nm", "w": "rad/s"}
     for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"):
-        require_finite(name, getattr(limits, name))
+        require_in_range(name, getattr(limits, name), units[name.split("_")[0]])
     if not limits.u_max > 0:
         raise PlannerInputError("u_max", limits.u_max, "must be > 0 Nm/s (thesis Eq. 2.34)")
     if not limits.u_min < 0:
@@ -141,27 +167,26 @@ def validate_limits(limits: Limits) -> None:
 
 
 def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_high: float) -> None:
-    """h > 0, gear > 0, I > 0 and tau_min < -tau_ext < tau_max (Eq. 2.34) on [theta_low, theta_high]."""
-    h = require_finite("h", model.h)
-    if not h > 0:
-        raise PlannerInputError("h", model.h, "must be > 0 s")
-    gear = require_finite("gear", model.gear)
-    if not gear > 0:
-        raise PlannerInputError("gear", model.gear, "must be > 0")
+    """h > 0, gear > 0, I > 0 and tau_min < -tau_ext < tau_max (Eq. 2.34) on [theta_low, theta_high].
+
+    All within the numeric range (`require_in_range`).
+    """
+    validate_constants(model)
     probes = np.linspace(theta_low, theta_high, 257) if model.varying else (theta_low,)
     for theta in probes:
-        inertia = model.inertia(float(theta)) if callable(model.inertia) else model.inertia
-        tau_ext = model.tau_ext(float(theta)) if callable(model.tau_ext) else model.tau_ext
-        inertia = require_finite("inertia", inertia)
-        tau_ext = require_finite("tau_ext", tau_ext)
+        _, tau_ext = model.k_and_c(float(theta))
         where = f" at theta = {theta:.6g} rad" if model.varying else ""
-        if not inertia > 0:
-            raise PlannerInputError("inertia", inertia, f"must be > 0 kg m^2{where}")
         if not limits.tau_min < -tau_ext < limits.tau_max:
             raise PlannerInputError(
                 "tau_ext", tau_ext,
                 f"must satisfy tau_min < -tau_ext < tau_max, i.e. {limits.tau_min} < {-tau_ext:.6g} < "
                 f"{limits.tau_max} Nm{where} (thesis Eq. 2.34)")
+
+
+def validate_constants(model: AxisModel) -> None:
+    """h > 0 s and gear > 0, within the numeric range."""
+    require_in_range("h", model.h, "s", positive=True)
+    require_in_range("gear", model.gear, "", positive=True)
 
 
 def validate_state(field: str, state: State, limits: Limits, model: AxisModel, backward: bool) -> None:
@@ -173,6 +198,8 @@ def validate_state(field: str, state: State, limits: Limits, model: AxisModel, b
     decelerating). For a finish the same holds in backward time (u signs swap).
     """
     theta = require_finite(f"{field}.theta", state.theta)
+    if abs(theta) > NUMERIC_RANGE[1]:
+        raise PlannerInputError(f"{field}.theta", theta, f"must have a magnitude of at most {NUMERIC_RANGE[1]:g} rad")
     omega = require_finite(f"{field}.omega", state.omega)
     tau = require_finite(f"{field}.tau", state.tau)
     if not limits.w_min <= omega <= limits.w_max:

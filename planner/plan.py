@@ -1,12 +1,16 @@
-"""`plan`: validate, run lock to first, and return a `Trajectory`."""
+"""`plan`: validate, run lock to first, and return a `Trajectory` that ends on the finish."""
 from __future__ import annotations
 
-from planner.errors import PlanningFailed
+from planner.errors import PlannerInputError, PlanningFailed
 from planner.lock_to_first import lock_to_first
-from planner.model import (AxisModel, Limits, State, require_finite, validate_dynamics, validate_limits,
-                           validate_state)
+from planner.model import (AxisModel, Limits, State, require_finite, validate_constants, validate_dynamics,
+                           validate_limits, validate_state)
+from planner.search import MAX_SAMPLES
 from planner.trajectory import Trajectory
 
+# Where a planned trajectory may end from the finish, relative to max(1 rad, |theta_f|) for
+# the position and to the limits' ranges for velocity and torque: rounding only.
+FINISH_TOLERANCE = 1e-12
 # With varying dynamics the windows hold k and c for a few samples and the end
 # is corrected afterwards; planning against limits this much tighter keeps the
 # result inside the true ones. Each margin is tried until the result is feasible.
@@ -16,23 +20,31 @@ VARYING_MARGINS = (1e-2, 3e-2, 1e-1, 3e-1)
 def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel()) -> Trajectory:
     """The time-optimal trajectory on the grid h from start to finish ("lock to first", thesis 3.7).
 
-    Raises PlannerInputError for limits that break Eq. 2.34, non-finite numbers,
-    states outside the limits or not recoverable, h <= 0; PlanningFailed if no
-    trajectory is found.
+    Raises PlannerInputError for limits that break Eq. 2.34, numbers that are not
+    finite or outside the numeric range (`model.NUMERIC_RANGE`), states outside
+    the limits or not recoverable, and moves that need more than the search's
+    bound of MAX_SAMPLES samples (refused before anything is allocated: the
+    search holds about 256 bytes per sample); PlanningFailed if no trajectory is
+    found, or one would not end on the finish in all three states.
     """
     validate_limits(limits)
+    validate_constants(model)
     low, high = move_range(start, finish, limits, model)
     validate_dynamics(model, limits, low, high)
     validate_state("start", start, limits, model, backward=False)
     validate_state("finish", finish, limits, model, backward=True)
     table = model.dynamics_table(low, high)
-    x0 = start.as_array()
-    xf = finish.as_array()
+    require_sample_bound(start, finish, limits, model, table)
+    x0, xf = start.as_array(), finish.as_array()
     if not model.varying:
         found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, False)
         if found is None:
             raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
-        return trajectory_from_rows(*found, model.h)
+        trajectory = trajectory_from_rows(*found, model.h)
+        if not ends_on(trajectory, finish, limits):
+            raise PlanningFailed(f"the trajectory from {start} ends at {trajectory.final_state.tolist()}, "
+                                 f"not on {finish}")
+        return trajectory
     for margin in VARYING_MARGINS:
         found = lock_to_first(x0, xf, float(model.h), limits.as_array() * (1.0 - margin), table, True)
         if found is not None:
@@ -40,6 +52,42 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
             if trajectory.check(limits).feasible() and abs(trajectory.theta[-1] - finish.theta) <= 1e-6:
                 return trajectory
     raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
+
+
+def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:
+    """The last sample equals the finish in theta, omega and tau, up to FINISH_TOLERANCE."""
+    scales = (max(1.0, abs(finish.theta)), limits.w_max - limits.w_min, limits.tau_max - limits.tau_min)
+    return all(abs(value - target) <= FINISH_TOLERANCE * scale for value, target, scale in
+               zip((trajectory.theta[-1], trajectory.omega[-1], trajectory.tau[-1]),
+                   (finish.theta, finish.omega, finish.tau), scales))
+
+
+def require_sample_bound(start: State, finish: State, limits: Limits, model: AxisModel, table) -> None:
+    """PlannerInputError when no trajectory of MAX_SAMPLES samples or fewer can make the move.
+
+    Lower bounds on the duration that hold for any states, with the table's
+    largest G/I and external torque: the distance at the top speed, the velocity
+    change at the largest acceleration torque and the torque change at the
+    largest u; for a rest-to-rest move with constant dynamics also the
+    jerk-limited triple integrator, distance <= J T^3 / 32 (J = G/I u). In
+    floats, so that a move of 1e12 rad or an h of 1e-12 s is refused before the
+    search sizes its paths.
+    """
+    _, _, k_table, c_table = table
+    k_top = float(k_table.max())
+    accel_torque = max(limits.tau_max + c_table.max(), -(limits.tau_min + c_table.min()))
+    distance = abs(finish.theta - start.theta)
+    speed = max(limits.w_max, -limits.w_min)
+    jerk = max(limits.u_max, -limits.u_min)
+    seconds = max(distance / speed, abs(finish.omega - start.omega) / (k_top * accel_torque),
+                  abs(finish.tau - start.tau) / jerk)
+    c = float(c_table[0])
+    if not model.varying and start.omega == finish.omega == 0.0 and start.tau == finish.tau == -c:
+        seconds = max(seconds, (32.0 * distance / (k_top * jerk)) ** (1.0 / 3.0))
+    samples = seconds / model.h
+    if samples > MAX_SAMPLES:
+        raise PlannerInputError("finish", finish, f"the move needs at least {samples:.3g} samples of h = {model.h:g} s, "
+                                                  f"more than the bound of {MAX_SAMPLES}")
 
 
 def trajectory_from_rows(rows, patch_index: int, h: float) -> Trajectory:

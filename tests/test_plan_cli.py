@@ -72,6 +72,15 @@ def test_csv_and_plot_files(capsys, tmp_path):
     (["--to", "0.05", "--tau-ext", "0.6"], "tau_ext"),
     (["--start", "0,1", "--finish", "1,0,0"], "--start"),
     (["--to", "0.05", "--approach", "magic"], "approach"),
+    # issue 13: once a ZeroDivisionError, a MemoryError and a PlanningFailed traceback
+    (["--to", "0.05", "--u-max", "100", "--tau-max", "0.5", "--w-max", "2", "--inertia", "0"], "inertia"),
+    (["--to", "1e12"], "more than the bound of"),
+    (["--to", "0.05", "--u-max", "1e300", "--tau-max", "1e300", "--w-max", "1e300", "--inertia", "1e-300"],
+     "numeric range"),
+    (["--to", "0.05", "--gear", "0"], "gear"),
+    (["--to", "0.05", "--h", "1e-12"], "more than the bound of"),
+    (["--start", "1,2", "--finish", "0,0,0"], "--start"),
+    (["--to", "0.05", "--u-max", "-1"], "u_max"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, field):
     code, out, err = run(capsys, "plan", *argv)
