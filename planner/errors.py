@@ -18,3 +18,12 @@ class PlannerInputError(ValueError):
 
 class PlanningFailed(RuntimeError):
     """The planner could not connect start and finish (a bug or an unreachable case)."""
+
+
+class SampleCountBlocked(PlanningFailed):
+    """No trajectory of exactly `samples` samples connects the states (fewer than the least count,
+    or a blocked count of a state in motion, as ruckig's blocked intervals); a synchroniser tries the next."""
+
+    def __init__(self, samples: int, reason: str):
+        self.samples = samples
+        super().__init__(reason)
