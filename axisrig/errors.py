@@ -15,6 +15,7 @@ def user_error_types() -> tuple[type[BaseException], ...]:
     from drives.errors import DrivesInputError
     from ident.errors import IdentError
     from planner.errors import PlannerInputError
+    from robot.errors import RobotError
     from sim_bus.errors import SimConfigError
 
-    return (UserError, PlannerInputError, IdentError, DrivesInputError, SimConfigError)
+    return (UserError, PlannerInputError, IdentError, DrivesInputError, SimConfigError, RobotError)

@@ -1,0 +1,68 @@
+"""The robot file: the example loads; bad files name the field, its value and the rule (must-show 5)."""
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+
+from robot import EXAMPLE_ROBOT, RobotFileError, load_robot
+from robot.robot_file import robot_from_mapping
+
+
+@pytest.fixture(scope="module")
+def example():
+    return yaml.safe_load(EXAMPLE_ROBOT.read_text())
+
+
+def changed(example, section, key, value):
+    data = copy.deepcopy(example)
+    if section is None:
+        data[key] = value
+    else:
+        data[section][key] = value
+    return data
+
+
+def test_the_example_is_the_default_and_says_its_geometry():
+    robot = load_robot()
+    assert robot == load_robot(EXAMPLE_ROBOT)
+    g = robot.geometry
+    assert (g.r0_m, g.r1_m, g.r2_m, g.r3_m) == (0.2, 0.35, 0.8, 0.045)
+    assert robot.gear == (33.0, 33.0, 33.0, 33.0)
+
+
+@pytest.mark.parametrize("section, key, value, message", [
+    ("geometry", "r1_m", -0.35, r"geometry.r1_m = -0.35: must be > 0"),
+    ("geometry", "r2_m", "long", r"geometry.r2_m = 'long': must be a finite number"),
+    ("geometry", "r2_m", 0.5, r"geometry.r2_m = 0.5: the workspace point \(.*\) m is out of reach: arm \d: beyond its reach"),
+    ("geometry", "r_2", 0.8, r"geometry.r_2 = 0.8: no such field; known: r0_m"),
+    ("lower_arm_pair", "com_fraction", 1.5, r"lower_arm_pair.com_fraction = 1.5: must be within 0..1"),
+    ("upper_arm", "mass_kg", True, r"upper_arm.mass_kg = True: must be a finite number"),
+    ("workspace", "y_top_m", 0.2, r"workspace.y_top_m = 0.2: must be < 0"),
+    ("joint_limits", "arm_max_rad", 0.5, r"joint_limits.arm_max_rad = 0.5: the workspace point"),
+    (None, "gear", [33, 33, 33], r"gear = \[33, 33, 33\]: must be a list of four numbers > 0"),
+    (None, "links", {}, r"links = \{\}: no such section"),
+])
+def test_a_bad_entry_names_the_field_value_and_rule(example, section, key, value, message):
+    with pytest.raises(RobotFileError, match=message):
+        robot_from_mapping(changed(example, section, key, value))
+
+
+def test_a_missing_section_or_field_is_named(example):
+    data = copy.deepcopy(example)
+    del data["middle_axis"]["l_b_m"]
+    with pytest.raises(RobotFileError, match=r"middle_axis.l_b_m = None: is required"):
+        robot_from_mapping(data)
+    del data["plate"]
+    with pytest.raises(RobotFileError, match=r"plate = None: must be a mapping \(missing\)"):
+        robot_from_mapping(data)
+
+
+def test_an_unreadable_file_is_a_robot_file_error(tmp_path):
+    with pytest.raises(RobotFileError, match="cannot be read"):
+        load_robot(tmp_path / "absent.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("geometry: [1,\n")
+    with pytest.raises(RobotFileError, match="is not valid YAML"):
+        load_robot(bad)
