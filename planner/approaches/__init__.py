@@ -17,11 +17,11 @@ import numpy as np
 
 from planner.approaches.closed_loop import ApproachResult, default_bound, validate_bound
 from planner.approaches.control_signal import THESIS_TEST_VALUES, control_signal
+from planner.approaches.state_feedback import state_feedback
+from planner.approaches.temporal_interpolation import temporal_interpolation
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 from planner.plan import plan
-from planner.approaches.state_feedback import state_feedback
-from planner.approaches.temporal_interpolation import temporal_interpolation
 
 APPROACHES = ["lock-to-first", "temporal-interpolation", "state-feedback", "control-signal-1", "control-signal-2"]
 # The thesis' parameters, in samples h (3.4, 4.7, 4.8).

@@ -5,7 +5,10 @@ parameters and the thesis' reported settling time and percentage over the
 time-optimal (Reflexxes) solution. `reproduce(folder)` runs each one, writes a
 four-panel PNG per figure (the time-optimal lock-to-first trajectory overlaid)
 and `report.md` with the table and the notes on every row whose percentage
-differs from the thesis' by more than a factor of two.
+differs from the thesis' by more than a factor of two, written from the same
+run (`reproduction_notes`). The time-optimal sample count every percentage is
+taken against is the LP discrete optimum's (planner.references), which shares
+no code with lock to first, so lock to first's own row can show it is not optimal.
 
 Thesis settling times are "the controller is inactive after t" minus the step
 time 0.01 s. Percentages not printed in the thesis are derived from its
@@ -17,10 +20,14 @@ import os
 from dataclasses import dataclass, field
 
 from planner.approaches import run_approach
-from planner.approaches.closed_loop import ApproachResult
+from planner.approaches.closed_loop import BOUND_EXTRA, BOUND_FACTOR, ApproachResult
+from planner.approaches.reproduction_notes import explain
+from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 from planner.plan import plan
 from planner.plots import four_panels
+from planner.references.discrete_optimum import discrete_optimum
+from planner.references.ruckig_reference import ruckig_profile
 from planner.trajectory import write_whole
 
 H = 4e-4
@@ -79,7 +86,7 @@ FIGURES = [
     Figure("4.9/4.27", 0.0001, SMALL, "lock-to-first", thesis_ms=4.8, thesis_percent=0.0),
     Figure("4.10/4.29", 0.03, SMALL, "lock-to-first", thesis_ms=32.8, thesis_percent=0.0),
     Figure("4.11/4.31", 0.05, SMALL, "lock-to-first", thesis_ms=42.4, thesis_percent=0.0),
-    Figure("4.33", 1.0, LARGE, "lock-to-first", thesis_text="feasible (no time printed; ruckig 47.42 ms)"),
+    Figure("4.33", 1.0, LARGE, "lock-to-first", thesis_text="feasible (no time printed)"),
     Figure("4.12", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(0.0), 30.8, 541.7, True),
     Figure("4.13", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(2.0), 11.2, 133.3, True),
     Figure("4.14", 0.0001, SMALL_STIFF, "temporal-interpolation", _ahead(1.9), 5.2, 8.3),
@@ -97,73 +104,40 @@ FIGURES = [
     Figure("4.26", 0.05, SMALL, "control-signal-2", thesis_ms=45.6, thesis_percent=7.5),
 ]
 
-# What we found where the project's figure and the thesis' disagree, per approach (report.md).
-# Measured on the figures' cases with this code; the numbers are in the report's table.
-WHY = {
-    "temporal-interpolation": (
-        "With t_sample_ahead = 0 the loop jumps between the u limits for the first ~12 ms (as in the "
-        "thesis' Fig. 4.12) and then creeps: the deadbeat's reference is the intersection re-derived from "
-        "the current state, just ahead of it, so each sample removes only part of the remaining gap; at "
-        "the bound (170 samples) 2.3e-4 of the step is left, and the 1e-9 rad tolerance is met after "
-        "246 samples (98.4 ms; thesis 30.8 ms). With 1.9h and 2h the reference sampled ahead along the "
-        "interpolated braking path overshoots (1.3 % and 20 % of the 0.0001 rad step) and the end rings "
-        "until the reference settles. The thesis says itself (4.7) that a fixed t_sample_ahead only "
-        "compensates in some cases and that the error accumulates, so the figures depend on "
-        "approximations it does not print: with its one-sided torque synchronisation (column beside) "
-        "4.14 and 4.15 come closer (+66.7 %, +93.9 %) but are still more than twice its figures; its "
-        "forward model also let the velocity pass its limit by a few percent, ours never does."),
-    "state-feedback": (
-        "The state the feedback compares against is the braking path's state with the current velocity "
-        "and torque (3.3, 3.5), so x_back - x has a position component only: the feedback is a position "
-        "gain L1 (4.1e6 Nm/s/rad for [3h, 1.5h, h], 2.1e5 for [10h, 5h, 10h/3]) on top of the braking "
-        "path's own u. We use u = u_back + L (x_back - x), the sign that gives the error dynamics A - B L "
-        "the placed poles (Eq. 3.9 as printed has the other). With the slow poles the first request from "
-        "rest is L1 x 1e-4 rad = 21 Nm/s, and the loop settles into a creep in which the braking path's "
-        "braking u_back balances the position term: 47 % of the 0.0001 rad step is left at the bound of "
-        "170 samples (1.1 % after 1000); 0.00002 rad is reached after 660 samples. With the fast poles "
-        "it saturates at u_max, overshoots by 12 % of the step (as the thesis' Fig. 4.17 does) and the "
-        "deadbeat check finishes after 17 samples, sooner than the thesis' 25. The thesis' 17 samples "
-        "with the slow poles need a push near u_max from rest, which this error cannot produce; the "
-        "thesis does not print how its x_back, u_back and t_sync differ; reading x_back as the "
-        "unsynchronised backward state instead (velocity and torque errors included) was worse while "
-        "building this (163 samples with the fast poles, the slow ones not reached)."),
-    "control-signal-1": (
-        "Ours settles on all three cases, as the thesis' did, sooner on 0.0001 and 0.05 rad and later on "
-        "0.03 rad; how long the end rings depends on the matching's approximations. The end phase is "
-        "where the thesis' rules for 'no crossing' misfire: decelerating at the torque limit, every v "
-        "below it is clipped alike (parallel pairs) and every test state lies past the braking angle, so "
-        "the rules keep the leftmost v (no torque rise) even where the gaps shrink with v: the torque "
-        "rises a sample or more late and the axis turns back at the finish. With the thesis' one-sided "
-        "synchronisation type 1 does not settle on 0.0001 and 0.03 rad and needs 950 samples on 0.05 rad "
-        "(column beside). (While building this, replacing the 'no crossing' rules by 'the v whose test "
-        "state lies nearest the braking path' gave 17 / 116 / 132 samples for type 1 and 13 / 96 / 120 "
-        "for type 2; that is not the thesis' rule, so it is not what runs.)"),
-    "control-signal-2": (
-        "The test (v, then 0) holds the torque for a sample the braking path would ramp, so on the torque "
-        "ramps the chosen v is gentler than the optimum's -100 Nm/s (plot of 4.25): the axis falls "
-        "behind the braking path, meets the -0.5 Nm limit late and the end-phase misfire described for "
-        "type 1 adds the rest (+51.2 % on 0.03 rad against +8.5 %). On 0.0001 rad ours is better than the "
-        "thesis' (+8.3 % against +17 %; the factor-of-two rule flags it from below). With the thesis' "
-        "one-sided synchronisation (column beside) the figures are the nearest to the thesis'."),
-}
 INTRODUCTION = (
     "The three closed-loop approaches re-derive the intersection at every sample from the state the "
     "previous sample produced, so their approximations feed back (thesis 4.9 and 5: 'closed-loop "
     "dynamics which can become very complicated to analyse'). Their settling times therefore depend "
     "on details the thesis does not print (its Maple syncTau, its exact velocity-limit handling); the "
     "column 'one-sided sync' reruns each with the thesis' synchronisation (u_sync of Eq. 2.73 only, "
-    "`planner.approaches.limited_steps`) to show how much one such detail moves them. Lock to first has no "
-    "feedback and equals the time-optimal reference exactly, as in the thesis.")
+    "`planner.approaches.limited_steps`) to show how much one such detail moves them.")
+
+
+def lock_to_first_text(rows: list["Row"]) -> str:
+    """What the lock-to-first rows of this run show against the LP optimum."""
+    own = [row for row in rows if row.figure.approach == "lock-to-first"]
+    if not own:
+        return ""
+    off = [row.figure.figure for row in own if row.percent != 0.0]
+    if off:
+        return f"Lock to first is not at the LP optimum on Figs. {', '.join(off)}."
+    return ("Lock to first has no feedback and needs exactly the LP optimum's sample count on every one of its "
+            f"{len(own)} rows, as in the thesis.")
 
 
 @dataclass(frozen=True)
 class Row:
-    """One figure's run; one_sided: the same closed-loop approach with the thesis' one-sided sync."""
+    """One figure's run; one_sided: the same closed-loop approach with the thesis' one-sided sync.
+
+    reference_samples: the LP discrete optimum's sample count for the case (the time-optimal).
+    ruckig_ms: ruckig's continuous time-optimal duration for the case (lock-to-first rows only).
+    """
 
     figure: Figure
     reference_samples: int
     result: ApproachResult
     one_sided: ApproachResult | None = None
+    ruckig_ms: float | None = None
 
     @property
     def settled_ms(self) -> float | None:
@@ -183,36 +157,60 @@ class Row:
     def feasible(self) -> bool:
         return self.result.trajectory.check(self.figure.limits).feasible()
 
+    def ratio_to_thesis(self, result: ApproachResult) -> float | None:
+        """result's excess over the optimum / the thesis' (its settling time / the thesis' without a
+        thesis percentage); None when not reached or nothing to compare with."""
+        f = self.figure
+        if result.settled_samples is None or f.thesis_ms is None or f.thesis_percent == 0.0:
+            return None
+        if f.thesis_percent is None:
+            return result.settled_samples * result.trajectory.h * 1e3 / f.thesis_ms
+        return self.percent_of(result) / f.thesis_percent
+
     @property
     def disagrees(self) -> bool:
         """Not reached where the thesis settled, or the excess over the optimum off by more than AGREEMENT_FACTOR.
 
         Without a thesis percentage the settling times are compared; lock to
-        first (thesis: 0 %) must be exactly optimal.
+        first (thesis: 0 %, or feasible without a time) must be exactly optimal.
         """
-        f = self.figure
         if not self.result.reached:
             return True
-        if f.thesis_ms is None:
-            return False
-        if f.thesis_percent == 0.0:
+        if self.figure.approach == "lock-to-first":
             return self.percent != 0.0
-        if f.thesis_percent is None:
-            ratio = self.settled_ms / f.thesis_ms
-        else:
-            ratio = self.percent / f.thesis_percent
-        return not (1.0 / AGREEMENT_FACTOR <= ratio <= AGREEMENT_FACTOR)
+        ratio = self.ratio_to_thesis(self.result)
+        return ratio is not None and not (1.0 / AGREEMENT_FACTOR <= ratio <= AGREEMENT_FACTOR)
 
 
-def run_figure(figure: Figure) -> Row:
+def select_figures(ids: list[str]) -> list[Figure]:
+    """The FIGURES named by ids ("4.12", "4.9/4.27" or either half of it), in the order of FIGURES."""
+    known = {part: figure.figure for figure in FIGURES for part in [figure.figure, *figure.figure.split("/")]}
+    for name in ids:
+        if name not in known:
+            raise PlannerInputError("figures", name, f"must be among {', '.join(f.figure for f in FIGURES)}")
+    chosen = {known[name] for name in ids}
+    return [figure for figure in FIGURES if figure.figure in chosen]
+
+
+def _limits_dict(limits: Limits) -> dict:
+    return {n: getattr(limits, n) for n in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")}
+
+
+def run_figure(figure: Figure, max_samples: int | None = None) -> Row:
+    """The figure's approach (and its one-sided twin) within max_samples (default: closed_loop.default_bound)."""
     start, finish = State(0.0), State(figure.step_rad)
-    reference = plan(start, finish, figure.limits, THESIS_AXIS)
-    result = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, **figure.parameters)
-    one_sided = None
-    if figure.approach != "lock-to-first":
+    k, c = THESIS_AXIS.k_and_c(0.0)
+    optimum = discrete_optimum((0.0, 0.0, 0.0), (figure.step_rad, 0.0, 0.0), _limits_dict(figure.limits), k, c, H)
+    result = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, max_samples=max_samples,
+                          **figure.parameters)
+    one_sided, ruckig_ms = None, None
+    if figure.approach == "lock-to-first":
+        profile = ruckig_profile((0.0, 0.0, 0.0), (figure.step_rad, 0.0, 0.0), _limits_dict(figure.limits), k, c, H)
+        ruckig_ms = profile.duration_s * 1e3
+    else:
         one_sided = run_approach(figure.approach, start, finish, figure.limits, THESIS_AXIS, one_sided_sync=True,
-                                 **figure.parameters)
-    return Row(figure, reference.samples, result, one_sided)
+                                 max_samples=max_samples, **figure.parameters)
+    return Row(figure, optimum.samples, result, one_sided, ruckig_ms)
 
 
 def plot_name(figure: Figure) -> str:
@@ -225,12 +223,8 @@ def plot_row(folder: str, row: Row) -> str:
     start, finish = State(0.0), State(f.step_rad)
     reference = plan(start, finish, f.limits, THESIS_AXIS)
     if f.approach == "lock-to-first":
-        from planner.references.ruckig_reference import ruckig_profile
-
         k, c = THESIS_AXIS.k_and_c(0.0)
-        overlay = ruckig_profile((0.0, 0.0, 0.0), (f.step_rad, 0.0, 0.0),
-                                 {n: getattr(f.limits, n) for n in ("u_max", "u_min", "tau_max", "tau_min",
-                                                                     "w_max", "w_min")}, k, c, H)
+        overlay = ruckig_profile((0.0, 0.0, 0.0), (f.step_rad, 0.0, 0.0), _limits_dict(f.limits), k, c, H)
         label = "ruckig (Reflexxes' successor)"
     else:
         overlay, label = reference, "time-optimal (lock to first)"
@@ -266,17 +260,32 @@ def _one_sided_text(row: Row) -> str:
             + ("" if feasible else ", INFEASIBLE"))
 
 
-def report_markdown(rows: list[Row], plots: list[str]) -> str:
+def bound_text(max_samples: int | None) -> str:
+    if max_samples is None:
+        return f"{BOUND_FACTOR} x the optimum + {BOUND_EXTRA} samples"
+    return f"{max_samples} samples"
+
+
+def ruckig_line(rows: list[Row]) -> str:
+    """ruckig's continuous durations on the lock-to-first cases (the thesis' time-optimal reference was Reflexxes)."""
+    measured = [f"{row.ruckig_ms:.2f} ms on {row.figure.figure}" for row in rows if row.ruckig_ms is not None]
+    if not measured:
+        return ""
+    return ("ruckig (the open successor of the thesis' Reflexxes), continuous time, measured in this run: "
+            + ", ".join(measured) + ".")
+
+
+def report_markdown(rows: list[Row], plots: list[str], max_samples: int | None = None) -> str:
     lines = [
         "# Reproduction of thesis 4.6-4.10: the four patching approaches",
         "",
         "Axis: I = 0.1 kg m^2, G = 33, tau_ext = 0, h = 0.4 ms, rest to rest from 0 (thesis 3.2). "
         "Limits symmetric, in Nm/s, Nm, rad/s. Settling time: the first sample from which the state stays "
         "at the finish (|theta - theta_f| <= 1e-9 rad, omega and tau within 1e-7 of their limit ranges); "
-        "% over the time-optimal: against lock to first's sample count, which equals the time-optimal LP "
-        "optimum on these cases. Feasible: every sample, every control and omega between samples within "
+        "% over the time-optimal: against the LP discrete optimum's sample count (planner.references), "
+        "computed independently of lock to first. Feasible: every sample, every control and omega between samples within "
         "the limits (the closed-loop approaches simulate through the limited forward model). "
-        "'not reached': not at the finish within the sample bound (10 x the optimum + 50 samples).",
+        f"'not reached': not at the finish within the sample bound ({bound_text(max_samples)}).",
         "",
         "| figure | case | approach | parameters | settling (ms) | % over time-optimal | feasible "
         "| one-sided sync (thesis 7.1) | thesis | agrees |",
@@ -289,23 +298,28 @@ def report_markdown(rows: list[Row], plots: list[str]) -> str:
             f"| {f.figure} | 0 -> {f.step_rad:g} rad ({f.limits_text}) | {f.approach} | {f.parameters_text} | "
             f"{_number(row.settled_ms)} | {_number(row.percent, '+.1f', ' %')} | "
             f"{'yes' if row.feasible else 'NO'} | {_one_sided_text(row)} | {thesis_figure_text(f)} | {agrees} |")
-    lines += ["", "## Where the project's figure differs from the thesis' by more than a factor of two", "",
-              INTRODUCTION, ""]
+    lines += ["", ruckig_line(rows),
+              "", "## Where the project's figure differs from the thesis' by more than a factor of two", "",
+              " ".join(filter(None, [INTRODUCTION, lock_to_first_text(rows)])), ""]
     flagged = [row for row in rows if row.disagrees]
     if not flagged:
         lines.append("None.")
     for approach in dict.fromkeys(row.figure.approach for row in flagged):
         figures = ", ".join(row.figure.figure for row in flagged if row.figure.approach == approach)
-        lines += [f"- **{approach}** (Figs. {figures}): {WHY.get(approach, 'not explained')}", ""]
+        own = [row for row in rows if row.figure.approach == approach]
+        lines += [f"- **{approach}** (Figs. {figures}): {explain(approach, own)}", ""]
     lines += ["## Plots", ""] + [f"- [{name}]({name})" for name in plots] + [""]
     return "\n".join(lines)
 
 
-def reproduce(folder: str, figures: list[Figure] = FIGURES) -> list[Row]:
-    """Run every figure, write its PNG and report.md into folder; returns the rows."""
+def reproduce(folder: str, figures: list[Figure] = FIGURES, max_samples: int | None = None) -> list[Row]:
+    """Run every figure, write its PNG and report.md into folder; returns the rows.
+
+    max_samples: the closed-loop approaches' sample bound (default: closed_loop.default_bound of each case).
+    """
     os.makedirs(folder, exist_ok=True)
-    rows = [run_figure(figure) for figure in figures]
+    rows = [run_figure(figure, max_samples) for figure in figures]
     plots = [plot_row(folder, row) for row in rows]
-    text = report_markdown(rows, plots)
+    text = report_markdown(rows, plots, max_samples)
     write_whole(os.path.join(folder, "report.md"), lambda f: f.write(text))
     return rows
