@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = [
     "axisrig.bench_cmd",
     "axisrig.sim_cmd",
     "axisrig.reproduce_cmd",
+    "axisrig.robot_cmd",
 ]
 
 

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from axisrig.batch import run_batch
 from axisrig.errors import UserError
 from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.approaches import APPROACHES, THESIS_SAMPLE_AHEAD_H, THESIS_TIME_CONSTANTS_H, run_approach
@@ -195,44 +196,24 @@ def parse_state(field: str, text) -> State:
 
 
 def _run_batch(args, model: AxisModel, limits: Limits) -> int:
-    try:
-        lines = open(args.batch).read().splitlines()
-    except OSError as error:
-        raise UserError(f"--batch {args.batch}: cannot be read ({error.strerror})") from None
-    _warm_up()
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        print(json.dumps(batch_case(line, number, args.approach, model, limits)), flush=True)
-    return 0
+    return run_batch(args.batch, lambda case: plan_case(case, args.approach, model, limits), warm_up=_warm_up)
 
 
-def batch_case(line: str, number: int, approach: str, model: AxisModel, limits: Limits) -> dict:
-    """One line of --batch planned; bad input gives an error field on the line instead."""
-    case_id = number
-    try:
-        case = json.loads(line)
-        if not isinstance(case, dict):
-            raise PlannerInputError(f"line {number}", line[:40], "must be a JSON object")
-        case_id = case.get("id", number)
-        given_limits = {**{name: getattr(limits, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
-                        **(case.get("limits") or {})}
-        case_model = AxisModel(
-            inertia=case.get("inertia", model.inertia), gear=case.get("gear", model.gear),
-            tau_ext=case.get("tau_ext", model.tau_ext), h=case.get("h", model.h))
-        case_limits = Limits(**{name: given_limits[name] for name in given_limits})
-        start = parse_state("start", case["start"]) if "start" in case else rest_state(0.0, case_model)
-        if "finish" not in case:
-            raise PlannerInputError("finish", None, "is required")
-        finish = parse_state("finish", case["finish"])
-        began = time.perf_counter()
-        trajectory = plan(start, finish, case_limits, case_model)
-        result = summary(approach, trajectory, finish, case_limits, time.perf_counter() - began)
-    except (ValueError, TypeError, KeyError, ArithmeticError) as error:
-        return {"id": case_id, "error": str(error)}
-    except Exception as error:  # a case that breaks the planner must not stop the batch
-        return {"id": case_id, "error": f"{type(error).__name__}: {error}"}
-    return {"id": case_id, **result}
+def plan_case(case: dict, approach: str, model: AxisModel, limits: Limits) -> dict:
+    """One --batch case planned: the `summary` fields (axisrig.batch puts errors in place)."""
+    given_limits = {**{name: getattr(limits, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
+                    **(case.get("limits") or {})}
+    case_model = AxisModel(
+        inertia=case.get("inertia", model.inertia), gear=case.get("gear", model.gear),
+        tau_ext=case.get("tau_ext", model.tau_ext), h=case.get("h", model.h))
+    case_limits = Limits(**{name: given_limits[name] for name in given_limits})
+    start = parse_state("start", case["start"]) if "start" in case else rest_state(0.0, case_model)
+    if "finish" not in case:
+        raise PlannerInputError("finish", None, "is required")
+    finish = parse_state("finish", case["finish"])
+    began = time.perf_counter()
+    trajectory = plan(start, finish, case_limits, case_model)
+    return summary(approach, trajectory, finish, case_limits, time.perf_counter() - began)
 
 
 def _warm_up() -> None:
