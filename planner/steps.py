@@ -13,9 +13,17 @@ forward in the reversed frame is a backward step of the real axis). The
 backward path from the finish is the forward policy in a reversed frame.
 
 Varying dynamics. k = G/I and c = tau_ext come from a table over theta (one
-entry when constant). A real step from x_k to x_k+1 holds the parameters of x_k.
-A backward step therefore needs them at its own result: it is solved by fixed-
-point iteration, so that a backward path re-simulated forward is reproduced.
+entry when constant). A real step is then one classical Runge-Kutta step of
+theta'' = k(theta) (tau + c(theta)) with tau = tau_k + u t exactly (`rk4_step`):
+fourth order, so the planned controls run through the continuous dynamics end
+where the planner says (on the gravity example 3e-8 rad and 9e-6 rad/s after
+143 samples; holding the parameters of each step's start, first order, missed by
+0.6 mrad and 0.16 rad/s, holding those of its midpoint, second order, by 1e-5 rad
+and 1e-3 rad/s). For constant k and c the step is the exact ZOH (the triple
+integrator's solution is a cubic, which RK4 integrates exactly), so patches stay
+exact where the axis is linear. A backward step solves for the start whose
+forward step ends on the given state (a few fixed-point corrections), so that a
+backward path re-simulated forward is reproduced.
 """
 from __future__ import annotations
 
@@ -24,7 +32,10 @@ import math
 import numpy as np
 from numba import njit
 
-IMPLICIT_ITERATIONS = 4
+IMPLICIT_ITERATIONS = 3
+# A path within this much (of each range) of the velocity limit at zero acceleration has landed
+# on it: the torque, a sum of thousands of u h, is zero only to rounding.
+CRUISE_ROUNDING = 1e-12
 
 
 @njit(cache=True, inline="always")
@@ -60,16 +71,52 @@ def frame_k_c(theta_f, m, theta0, dtheta, k_table, c_table):
     return k, m * c
 
 
+@njit(cache=True)
+def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
+    """One Runge-Kutta step over dt of the axis seen in frame m (m = 1: real), u held, tau exact.
+
+    Varying dynamics (module docstring); equal to `zoh_step` when k and c are constant.
+    """
+    half = 0.5 * dt
+    k1, c1 = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
+    a1 = k1 * (tau + c1)
+    theta2 = theta + half * omega
+    omega2 = omega + half * a1
+    k2, c2 = frame_k_c(theta2, m, theta0, dtheta, k_table, c_table)
+    a2 = k2 * (tau + u * half + c2)
+    theta3 = theta + half * omega2
+    omega3 = omega + half * a2
+    k3, c3 = frame_k_c(theta3, m, theta0, dtheta, k_table, c_table)
+    a3 = k3 * (tau + u * half + c3)
+    omega4 = omega + dt * a3
+    k4, c4 = frame_k_c(theta + dt * omega3, m, theta0, dtheta, k_table, c_table)
+    a4 = k4 * (tau + u * dt + c4)
+    return (theta + dt * (omega + 2.0 * omega2 + 2.0 * omega3 + omega4) / 6.0,
+            omega + dt * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0,
+            tau + u * dt)
+
+
 @njit(cache=True, inline="always")
 def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
-    """One step forward in frame time; implicit parameters when the frame runs backward (r = -1)."""
-    k, c = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
-    nt, nw, nq = zoh_step(theta, omega, tau, u, h, k, c)
-    if r < 0 and k_table.shape[0] > 1:
+    """One step forward in frame time; for varying dynamics in a reversed frame (r = -1) the
+    exact inverse of the real forward step (its result's real step ends on this state)."""
+    if k_table.shape[0] == 1:
+        return zoh_step(theta, omega, tau, u, h, k_table[0], m * c_table[0])
+    nt, nw, nq = rk4_step(theta, omega, tau, u, h, m, theta0, dtheta, k_table, c_table)
+    if r < 0:
+        su = m * r
         for _ in range(IMPLICIT_ITERATIONS):
-            k, c = frame_k_c(nt, m, theta0, dtheta, k_table, c_table)
-            nt, nw, nq = zoh_step(theta, omega, tau, u, h, k, c)
+            bt, bw, bq = rk4_step(m * nt, su * nw, m * nq, su * u, h, 1.0, theta0, dtheta, k_table, c_table)
+            nt += theta - m * bt
+            nw += omega - su * bw
+            nq += tau - m * bq
     return nt, nw, nq
+
+
+@njit(cache=True, inline="always")
+def real_step(theta, omega, tau, u, h, theta0, dtheta, k_table, c_table):
+    """One real step of h: the exact ZOH for constant dynamics, `rk4_step` for varying ones."""
+    return frame_step(theta, omega, tau, u, h, 1.0, 1.0, theta0, dtheta, k_table, c_table)
 
 
 @njit(cache=True, inline="always")
@@ -228,15 +275,23 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     states[0, 2] = x0[2]
     constant = k_table.shape[0] == 1
     for i in range(n):
-        # the step holds the parameters of its real start: in a reversed frame that is
-        # where this frame step ends, so the policy looks them up there (one step ahead)
-        ahead = theta + omega * h if r < 0 and not constant else theta
-        k, c = frame_k_c(ahead, m, theta0, dtheta, k_table, c_table)
-        if constant and landing and omega == w_hi and abs(tau + c) <= 1e-15 * (t_hi - t_lo):
-            # landed on the velocity limit: the policy holds u = 0 from here (cruise), so the
-            # remaining samples follow in closed form from this one (zero acceleration exactly,
-            # not a rounding above it that would creep past w_hi)
-            _cruise(states, controls, i, theta, omega, -c, h, k, c, m, su)
+        # a varying step (`rk4_step`) weighs the parameters along it, most at its middle: the
+        # policy holds those there (a backward step holding the ones at its start chatters in cruise)
+        middle = theta if constant else theta + 0.5 * omega * h
+        k, c = frame_k_c(middle, m, theta0, dtheta, k_table, c_table)
+        if (constant and landing and abs(omega - w_hi) <= CRUISE_ROUNDING * (w_hi - w_lo)
+                and abs(tau + c) <= CRUISE_ROUNDING * (t_hi - t_lo)):
+            # landed on the velocity limit: one rounding-sized control puts the torque on zero
+            # acceleration exactly, then the policy holds u = 0 (cruise) and the remaining samples
+            # follow in closed form (no acceleration that creeps past w_hi, nor tiny controls that chase it)
+            u = -(tau + c) * (1.0 / h)
+            theta, omega, _ = zoh_step(theta, omega, tau, u, h, k, c)
+            tau = -c
+            states[i + 1, 0] = m * theta
+            states[i + 1, 1] = su * omega
+            states[i + 1, 2] = m * tau
+            controls[i] = su * u
+            _cruise(states, controls, i + 1, theta, omega, tau, h, k, c, m, su)
             break
         u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
         accelerating = tau + c > 0.0
@@ -266,15 +321,15 @@ def _cruise(states, controls, start, theta, omega, tau, h, k, c, m, su):
 
 @njit(cache=True)
 def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
-    """States (len(u) + 1, 3) of the real axis driven by u, parameters of every step's start."""
+    """States (len(u) + 1, 3) of the real axis driven by u (`real_step`)."""
     n = u.shape[0]
     x = np.empty((n + 1, 3))
     x[0, 0] = x0[0]
     x[0, 1] = x0[1]
     x[0, 2] = x0[2]
     for i in range(n):
-        k, c = k_c_at(x[i, 0], theta0, dtheta, k_table, c_table)
-        x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = zoh_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, k, c)
+        x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = real_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, theta0, dtheta,
+                                                          k_table, c_table)
     return x
 
 

@@ -48,18 +48,21 @@ def test_push_up_control_is_the_largest_u_whose_braking_keeps_w_max(landing):
 
 
 def test_a_landing_path_cruises_exactly_at_w_max_and_a_crossing_one_touches_it_between_samples():
-    """Thesis 3.7, Eq. 3.12: the landing approach reaches w_max at a sample and holds it with
-    u = 0; the crossing approach peaks at w_max between samples (omega's vertex), then lands."""
+    """Thesis 3.7, Eq. 3.12: the landing approach reaches w_max at a sample (to rounding: one
+    rounding-sized control puts the torque on zero) and holds it with u = 0; the crossing approach
+    peaks at w_max between samples (omega's vertex), then lands."""
     x0 = np.zeros(3)
     one = np.array([1.0])
     zero = np.array([0.0])
     landing_states, landing_u = push_path(x0, 120, 1.0, 1.0, H, THESIS_LIMITS, 0.0, 1.0, THESIS_K * one, zero, True)
     crossing_states, crossing_u = push_path(x0, 120, 1.0, 1.0, H, THESIS_LIMITS, 0.0, 1.0, THESIS_K * one, zero, False)
     w_max = THESIS_LIMITS[5]
-    landed = np.flatnonzero((landing_states[:, 1] == w_max) & (np.abs(landing_states[:, 2]) <= 1e-15))
+    landed = np.flatnonzero((np.abs(landing_states[:, 1] - w_max) <= 1e-15 * w_max) & (landing_states[:, 2] == 0.0))
     assert len(landed) > 50
     start = landed[0]
-    assert np.all(landing_states[start:, 1] == w_max) and np.all(landing_u[start:] == 0.0)  # held from there
+    # held from there
+    assert np.all(landing_states[start:, 1] == landing_states[start, 1]) and np.all(landing_u[start:] == 0.0)
+    assert abs(landing_u[start - 1]) <= 1e-9 * 100.0   # the rounding-sized control onto zero torque
     assert np.all(landing_states[:, 1] <= w_max) and np.all(crossing_states[:, 1] <= w_max)
     # between samples omega's vertex lies where tau crosses zero: never above w_max
     for states, u in ((landing_states, landing_u), (crossing_states, crossing_u)):
