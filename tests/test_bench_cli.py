@@ -9,6 +9,7 @@ from axisrig.cli import main
 from planner.references.benchmark import columns
 
 THESIS_IDS = ["thesis-0.0001rad", "thesis-0.03rad", "thesis-0.05rad", "thesis-1rad"]
+GROUPS = ("thesis", "random", "moving")
 
 
 @pytest.fixture(scope="module")
@@ -28,9 +29,11 @@ def test_bench_prints_the_table_then_one_json_object(bench_output):
     assert "scaling" in err
     for case_id in THESIS_IDS:
         assert any(line.startswith(case_id) for line in lines[:-1])
-    for group, planner in [("thesis", "lock-to-first"), ("thesis", "ruckig"), ("random", "lock-to-first"), ("random", "ruckig")]:
-        assert any(line.split()[:2] == [group, planner] for line in lines[:-1])
-    assert report["settings"]["random_cases"] == 3 and report["settings"]["seed"] == 5
+    for group in GROUPS:
+        for planner in ("lock-to-first", "ruckig"):
+            assert any(line.split()[:2] == [group, planner] for line in lines[:-1])
+    assert report["settings"]["random_cases"] == 3 and report["settings"]["moving_cases"] == 3
+    assert report["settings"]["seed"] == 5
     assert report["settings"]["lp"] is False
     assert len(report["slowest"]) == 3 and any(line.startswith("slowest lock to first: ") for line in lines)
 
@@ -45,16 +48,16 @@ def test_the_thesis_rows_have_the_reference_sample_counts(bench_output):
     assert all(r["violation"] <= 1e-9 for r in rows)
 
 
-def test_the_summary_has_every_field_and_a_target_only_for_lock_to_first_on_the_thesis(bench_output):
+def test_the_summary_has_every_field_and_a_target_for_lock_to_first_in_every_group(bench_output):
     report = json.loads(bench_output[1].splitlines()[-1])
     summary = {(r["group"], r["planner"]): r for r in report["summary"]}
-    assert set(summary) == {("thesis", "lock-to-first"), ("thesis", "ruckig"), ("random", "lock-to-first"), ("random", "ruckig")}
+    assert set(summary) == {(group, planner) for group in GROUPS for planner in ("lock-to-first", "ruckig")}
     for (group, planner), row in summary.items():
         assert row["cases"] == (4 if group == "thesis" else 3)
         assert row["failed"] == 0
-        assert 0 < row["median_time_s"] <= row["p99_time_s"]
+        assert 0 < row["median_time_s"] <= row["p99_time_s"] <= row["slowest_time_s"]
         assert row["longer_than_lp"] is None and row["compared_with_lp"] == 0
-        assert (row["target"] in ("PASS", "FAIL")) == (row == summary["thesis", "lock-to-first"])
+        assert (row["target"] in ("PASS", "FAIL")) == (planner == "lock-to-first")
     assert summary["thesis", "lock-to-first"]["samples_total"] == 12 + 82 + 106 + 119
 
 

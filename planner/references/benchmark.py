@@ -1,7 +1,8 @@
 """The planner benchmark behind `axisrig bench plan`: lock to first against ruckig and the discrete optimum.
 
-One run measures, on the thesis cases and on seeded random cases
-(`planner.references.random_cases`):
+One run measures, on the thesis cases, on seeded random cases and on seeded
+cases that start and finish in motion, the kind a replan meets
+(`planner.references.random_cases`, `random_cases` and `moving_cases`):
 
 - planning time per case: the median (and the best, shown for the thesis
   cases) of `repeats` calls timed with time.perf_counter, after a warm-up
@@ -10,13 +11,14 @@ One run measures, on the thesis cases and on seeded random cases
   `DurationDiscretization.Discrete`, its input built beforehand;
 - durations in samples of h (ruckig: its Discrete duration / h);
 - the discrete optimum's sample count (`discrete_optimum`, the LP reference;
-  a few hundred ms per case, so it can be left out);
+  a few hundred ms per case, so it can be left out; only for cases lock to first
+  plans in at most LP_MAX_SAMPLES, since the LP's time grows fast with N);
 - lock to first's largest relative limit violation (`check_limits`, omega
   exactly between samples too).
 
-Per group (thesis, random) and planner it reports the median and p99 over
-the cases of those per-case times, and for lock to first on the thesis cases
-PASS/FAIL against the speed targets of the planner issue (Must show 3).
+Per group (thesis, random, moving) and planner it reports the median, p99
+and slowest of those per-case times, and for lock to first PASS/FAIL against
+the speed targets (median, p99 and slowest; issue 13, Must show 1).
 The scaling rows plan the same thesis-style rest-to-rest move and one about
 10x longer and give time / samples, to show the cost grows at most linearly.
 """
@@ -31,12 +33,14 @@ import ruckig
 
 from planner import AxisModel, Limits, State, plan
 from planner.references.discrete_optimum import check_limits, discrete_optimum
-from planner.references.random_cases import DEFAULT_SEED, Case, random_cases, thesis_cases
+from planner.references.random_cases import DEFAULT_SEED, Case, moving_cases, random_cases, thesis_cases
 from planner.references.reference_inputs import as_state
 from planner.references.ruckig_reference import ruckig_input
 
-TARGET_MEDIAN_S = 1e-4  # Must show 3: lock to first on the thesis cases, median <= 0.1 ms
-TARGET_P99_S = 4e-4  # and p99 <= 0.4 ms (one control cycle)
+TARGET_MEDIAN_S = 1e-4  # lock to first, every group: median <= 0.1 ms
+TARGET_P99_S = 4e-4  # p99 <= 0.4 ms (one control cycle)
+TARGET_SLOWEST_S = 1e-3  # and the slowest case <= 1 ms
+LP_MAX_SAMPLES = 600  # the LP reference is run on cases lock to first plans in at most this many samples
 DEFAULT_CASES = 1000
 DEFAULT_REPEATS = 5
 # Rest-to-rest moves from 0 (rad) whose sample counts differ about 10x: thesis limits
@@ -142,11 +146,12 @@ def summary_row(group: str, planner: str, results: list[CaseResult]) -> dict:
     time_of = (lambda r: r.plan_time_s) if ours else (lambda r: r.ruckig_time_s)
     done = [r for r in results if samples_of(r) is not None]
     samples = [samples_of(r) for r in done]
-    median, p99 = _percentiles_s([time_of(r) for r in done])
+    times = [time_of(r) for r in done]
+    median, p99 = _percentiles_s(times)
     compared = [r for r in done if r.optimum_samples is not None]
     row = {
         "group": group, "planner": planner, "cases": len(results), "failed": len(results) - len(done),
-        "median_time_s": median, "p99_time_s": p99,
+        "median_time_s": median, "p99_time_s": p99, "slowest_time_s": max(times, default=None),
         "samples_median": float(np.median(samples)) if samples else None,
         "samples_max": max(samples, default=None), "samples_total": int(sum(samples)),
         "compared_with_lp": len(compared),
@@ -155,8 +160,9 @@ def summary_row(group: str, planner: str, results: list[CaseResult]) -> dict:
         "max_violation": max((r.violation for r in done), default=None) if ours else None,
         "target": None,
     }
-    if ours and group == "thesis" and median is not None:
-        row["target"] = "PASS" if median <= TARGET_MEDIAN_S and p99 <= TARGET_P99_S else "FAIL"
+    if ours and median is not None:
+        met = median <= TARGET_MEDIAN_S and p99 <= TARGET_P99_S and row["slowest_time_s"] <= TARGET_SLOWEST_S
+        row["target"] = "PASS" if met else "FAIL"
     return row
 
 
@@ -189,6 +195,7 @@ def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeat
     """The whole benchmark as one dict (see `format_report`); progress(message) reports long phases."""
     cases = [("thesis", case) for case in thesis_cases()]
     cases += [("random", case) for case in random_cases(n_cases, seed)]
+    cases += [("moving", case) for case in moving_cases(n_cases, seed)]
     warm_up()
     progress(f"timing {len(cases)} cases, {repeats} repeats each")
     results = []
@@ -202,16 +209,18 @@ def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeat
         # After the timing, so the LP's memory traffic does not disturb it.
         began = time.perf_counter()
         for number, ((_, case), result) in enumerate(zip(cases, results), start=1):
-            find_optimum(case, result)
+            if result.samples is not None and result.samples <= LP_MAX_SAMPLES:
+                find_optimum(case, result)
             if number % 50 == 0 or number == len(cases):
                 progress(f"discrete optimum (LP): {number}/{len(cases)} cases, {time.perf_counter() - began:.0f} s")
     progress("scaling")
-    groups = {"thesis": [r for r in results if r.group == "thesis"], "random": [r for r in results if r.group == "random"]}
+    groups = {name: [r for r in results if r.group == name] for name in ("thesis", "random", "moving")}
     return {
-        "settings": {"thesis_cases": len(groups["thesis"]), "random_cases": n_cases,
+        "settings": {"thesis_cases": len(groups["thesis"]), "random_cases": n_cases, "moving_cases": n_cases,
                      "seed": seed, "repeats": repeats, "lp": with_lp,
                      "cores": os.cpu_count(), "load_average_1min": load},
-        "targets": {"median_time_s": TARGET_MEDIAN_S, "p99_time_s": TARGET_P99_S},
+        "targets": {"median_time_s": TARGET_MEDIAN_S, "p99_time_s": TARGET_P99_S,
+                    "slowest_time_s": TARGET_SLOWEST_S, "lp_max_samples": LP_MAX_SAMPLES},
         "thesis_cases": [asdict(r) for r in groups["thesis"]],
         "summary": [summary_row(group, planner, members) for group, members in groups.items() for planner in PLANNERS],
         "scaling": scaling_rows(repeats),
@@ -245,11 +254,12 @@ def format_report(report: dict) -> str:
     s, t = report["settings"], report["targets"]
     lp = "with the discrete optimum (LP)" if s["lp"] else "without the LP (--no-lp)"
     parts = [
-        f"axisrig bench plan: {s['thesis_cases']} thesis cases + {s['random_cases']} random cases "
-        f"(seed {s['seed']}), median of {s['repeats']} timed calls per case, {lp}",
+        f"axisrig bench plan: {s['thesis_cases']} thesis cases + {s['random_cases']} random cases + "
+        f"{s['moving_cases']} moving-state cases (seed {s['seed']}), median of {s['repeats']} timed calls per case, "
+        f"{lp} (on cases of at most {t['lp_max_samples']} samples)",
         f"machine: {s['cores']} cores, 1-min load average {s['load_average_1min']:.2f} after the timing (this run counts 1; more inflates the times)",
-        f"target (Must show 3, lock to first on the thesis cases): median <= {_ms(t['median_time_s'])} ms, "
-        f"p99 <= {_ms(t['p99_time_s'])} ms",
+        f"target (lock to first, every group): median <= {_ms(t['median_time_s'])} ms, "
+        f"p99 <= {_ms(t['p99_time_s'])} ms, slowest <= {_ms(t['slowest_time_s'])} ms",
         "",
         columns(["thesis case", "samples", "ruckig", "LP", "lock-to-first ms", "best", "ruckig ms", "best",
                  "violation"],
@@ -258,10 +268,10 @@ def format_report(report: dict) -> str:
                   _text(r["violation"])]
                  for r in report["thesis_cases"]]),
         "",
-        columns(["group", "planner", "cases", "failed", "median ms", "p99 ms", "samples median", "max", "total",
-                 "vs LP", "longer", "shorter", "max violation", "target"],
+        columns(["group", "planner", "cases", "failed", "median ms", "p99 ms", "slowest ms", "samples median", "max",
+                 "total", "vs LP", "longer", "shorter", "max violation", "target"],
                 [[r["group"], r["planner"], str(r["cases"]), str(r["failed"]), _ms(r["median_time_s"]),
-                  _ms(r["p99_time_s"]), _text(r["samples_median"]), _text(r["samples_max"]), str(r["samples_total"]),
+                  _ms(r["p99_time_s"]), _ms(r["slowest_time_s"]), _text(r["samples_median"]), _text(r["samples_max"]), str(r["samples_total"]),
                   str(r["compared_with_lp"]), _text(r["longer_than_lp"]), _text(r["shorter_than_lp"]),
                   _text(r["max_violation"]), _text(r["target"])] for r in report["summary"]]),
         "",

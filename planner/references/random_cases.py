@@ -27,6 +27,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+import ruckig
 
 from planner.references.reference_inputs import LIMIT_NAMES, AxisState, LimitValues, as_limits, is_recoverable
 
@@ -39,6 +40,7 @@ U_RANGE, TAU_RANGE, W_RANGE, INERTIA_RANGE, MOVE_RANGE = (50.0, 5000.0), (0.2, 2
 ASYMMETRY_RANGE = (0.5, 2.0)  # -min / max, log-uniform
 INSIDE = 0.9  # random states keep to this fraction of each limit
 MIN_SAMPLES_TO_FULL_SPEED = 4  # reject axes that reach w_max at full torque in fewer samples
+MOVING_MAX_SAMPLES = 5000.0  # moving-state cases: rough duration at most (samples)
 
 
 @dataclass(frozen=True)
@@ -150,5 +152,35 @@ def random_cases(n: int, seed: int = DEFAULT_SEED, max_samples: float = 400.0) -
         start, finish = start._replace(theta=theta), finish._replace(theta=theta + move)
         if _estimated_samples(start, finish, lim, k, c) <= max_samples:
             cases.append(Case(id=f"random-{seed}-{len(cases)}", start=tuple(start), finish=tuple(finish),
+                              limits=dataclasses.asdict(lim), inertia=inertia, tau_ext=c))
+    return cases
+
+
+def moving_cases(n: int, seed: int = DEFAULT_SEED, max_samples: float = MOVING_MAX_SAMPLES) -> list[Case]:
+    """n seeded cases that start and finish in motion, the kind a replan meets; the same for the same arguments.
+
+    Axes, limits and states are drawn as in `random_cases`, but start and finish
+    both move (recoverable, within INSIDE of the limits) and the moves may be
+    long (rough duration up to max_samples: fast starts under small torque
+    limits take thousands of samples). Only cases ruckig also plans are kept,
+    so its time stands beside the planner's on every case.
+    """
+    from planner.references.ruckig_reference import ruckig_input
+
+    rng = np.random.default_rng(seed)
+    cases = []
+    while len(cases) < n:
+        lim, inertia, c = _random_axis(rng)
+        k = THESIS_GEAR / inertia
+        start = _random_state(rng, lim, k, c, backward=False)
+        finish = _random_state(rng, lim, k, c, backward=True)
+        theta = float(rng.uniform(-1.0, 1.0))
+        move = float(rng.choice((-1.0, 1.0)) * _log_uniform(rng, MOVE_RANGE))
+        start, finish = start._replace(theta=theta), finish._replace(theta=theta + move)
+        if _estimated_samples(start, finish, lim, k, c) > max_samples:
+            continue
+        result = ruckig.Ruckig(1).calculate(ruckig_input(start, finish, lim, k, c, discrete=False), ruckig.Trajectory(1))
+        if result == ruckig.Result.Working:
+            cases.append(Case(id=f"moving-{seed}-{len(cases)}", start=tuple(start), finish=tuple(finish),
                               limits=dataclasses.asdict(lim), inertia=inertia, tau_ext=c))
     return cases
