@@ -49,8 +49,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.errors import SampleCountBlocked
-from planner.lock_to_first import _refined_pair, blend, candidates, closest_pair, held_controls
+from planner.errors import PlanningFailed, SampleCountBlocked
+from planner.lock_to_first import VARYING_EXTRA_SAMPLES, _refined_pair, lock_to_first, blend, candidates, closest_pair, held_controls
 from planner.model import (AxisModel, Limits, State, validate_constants, validate_dynamics, validate_limits,
                            validate_state)
 from planner.plan import ends_on, move_range, plan, trajectory_from_rows
@@ -73,14 +73,7 @@ def plan_for_samples(start: State, finish: State, limits: Limits, model: AxisMod
     count, or a blocked count of a state in motion; module docstring).
     """
     samples = int(samples)
-    validate_limits(limits)
-    validate_constants(model)
-    low, high = move_range(start, finish, limits, model)
-    validate_dynamics(model, limits, low, high)
-    validate_state("start", start, limits, model, backward=False)
-    validate_state("finish", finish, limits, model, backward=True)
-    table = model.dynamics_table(low, high)
-    x0, xf = start.as_array(), finish.as_array()
+    x0, xf, table = prepared(start, finish, limits, model)
     if samples < 2:
         return _shortest_if(samples, start, finish, limits, model)
     margins = VARYING_MARGINS if model.varying else (0.0,)
@@ -93,6 +86,38 @@ def plan_for_samples(start: State, finish: State, limits: Limits, model: AxisMod
         if ends_on(trajectory, finish, limits) and trajectory.check(limits).feasible():
             return trajectory
     raise SampleCountBlocked(samples, f"no trajectory from {start} to {finish} of exactly {samples} samples")
+
+
+def least_count_trajectory(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
+    """The time-optimal trajectory (`plan`); for varying dynamics where plan's own end correction falls
+    short, the first count from lock to first's on that `plan_for_samples` lands exactly."""
+    try:
+        return plan(start, finish, limits, model)
+    except PlanningFailed:
+        if not model.varying:
+            raise
+    x0, xf, table = prepared(start, finish, limits, model)
+    found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, True)
+    if found is None:
+        raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
+    first = found[0].shape[1] - 1
+    for samples in range(first, first + VARYING_EXTRA_SAMPLES + 1):
+        try:
+            return plan_for_samples(start, finish, limits, model, samples)
+        except SampleCountBlocked:
+            continue
+    raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
+
+
+def prepared(start: State, finish: State, limits: Limits, model: AxisModel):
+    """(x0, finish, dynamics table) of a validated move, as `plan` validates it."""
+    validate_limits(limits)
+    validate_constants(model)
+    low, high = move_range(start, finish, limits, model)
+    validate_dynamics(model, limits, low, high)
+    validate_state("start", start, limits, model, backward=False)
+    validate_state("finish", finish, limits, model, backward=True)
+    return start.as_array(), finish.as_array(), model.dynamics_table(low, high)
 
 
 def rows_at_count(x0, finish, h, limits, table, varying, n):

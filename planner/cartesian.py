@@ -1,0 +1,236 @@
+"""Cartesian moves of the FlexPicker: IK at the ends, a synchronised joint move between, checked on the robot.
+
+A move from plate position p0 (tool angle phi0) to pf: the joint start and
+finish come from the robot's inverse kinematics (at rest: omega = 0, the
+torque that holds gravity); each axis gets the inertia I_i and gravity torque
+tau_ext,i it sees along the straight joint-space line between them
+(`robot.axis_inertia`, `robot.axis_tau_ext`, evaluated at LINE_POINTS
+fractions and interpolated), and `synchronised.synchronise` plans all four
+for one sample count.
+
+The true model. Each axis' own dynamics is omega_i' = G_i (tau_i +
+tau_ext,i(q)) / I_i(q), with q all four joints at that sample (the coupling
+terms of the full rigid-body model are the feedforward's job). In
+time-synchronised mode the other axes are not where the straight line puts
+them when axis i is at theta_i, so the move is re-planned at the same count
+with each axis' parameters taken at the joints the previous plan visited
+(as functions of theta_i, interpolated between its samples), until the
+re-simulation of every axis through I_i(q_k), tau_ext,i(q_k) at every sample
+ends on its finish (TRUE_MODEL_TOLERANCE) within its limits. The result says
+whether it does (`feasible`), how far the plate ends from its target, whether
+the plate stayed in the workspace at every sample (else `UnreachablePoint`),
+and its largest distance from the straight Cartesian segment (mm).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+import robot as rb
+from planner.errors import PlannerInputError
+from planner.model import AxisModel, Limits, State
+from planner.steps import zoh_step
+from planner.synchronised import AxisMove, SynchronisedMove, synchronise
+from planner.trajectory import Trajectory, check_limits
+
+# Fractions of the joint-space line at which the robot's I_i and tau_ext,i are evaluated.
+LINE_POINTS = 17
+# Rounds of correction onto the true model (each evaluates the robot at every sample).
+TRUE_MODEL_ROUNDS = 6
+# Joint end error (rad) under the true model below which the move is on its target.
+TRUE_MODEL_TOLERANCE = 1e-9
+# Plate end error (m) the issue asks for.
+PLATE_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A plate position (m, thesis frame: y up) and tool angle phi (rad)."""
+
+    xyz: tuple[float, float, float]
+    phi: float = 0.0
+
+
+@dataclass
+class CartesianMove:
+    """A planned Cartesian move and its checks on the robot (module docstring)."""
+
+    move: SynchronisedMove
+    poses: tuple[Pose, Pose]
+    plate_m: np.ndarray              # (N + 1, 3) plate positions along the move
+    plate_error_m: float             # |fk(end joints under the true model) - target|
+    true_end_error_rad: float        # largest joint end error under the true model
+    true_limit_violation: float      # largest relative limit violation under the true model
+    path_deviation_mm: float
+    plan_time_s: float
+    k_ranges: list[tuple[float, float]]
+    tau_ext_ranges: list[tuple[float, float]]
+    limits: list[Limits] = field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        return self.true_limit_violation <= 1e-9 and self.plate_error_m <= PLATE_TOLERANCE
+
+    @property
+    def synchronized(self) -> bool:
+        return len({t.samples for t in self.move.trajectories}) == 1
+
+    def summary(self) -> dict:
+        """The fields of `axisrig plan --robot --json`."""
+        return {
+            "samples": self.move.samples,
+            "duration_s": self.move.duration_s,
+            "feasible": self.feasible,
+            "synchronized": self.synchronized,
+            "path_deviation_mm": self.path_deviation_mm,
+            "plan_time_s": self.plan_time_s,
+            "mode": self.move.mode,
+            "plate_error_m": self.plate_error_m,
+            "blocked_counts": self.move.blocked,
+            "axes": [{"samples_alone": alone,
+                      "limits": {name: getattr(lim, name) for name in
+                                 ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
+                      "k_range": list(k_range), "tau_ext_range": list(c_range)}
+                     for alone, lim, k_range, c_range in
+                     zip(self.move.samples_alone, self.limits, self.k_ranges, self.tau_ext_ranges)],
+        }
+
+
+def joints_of(robot: rb.Robot, pose: Pose) -> np.ndarray:
+    """The four joint angles (rad) of a pose; UnreachablePoint / NearSingularity from the robot."""
+    return rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
+
+
+def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limits], h: float = 4e-4,
+                   mode: str = "time") -> CartesianMove:
+    """The synchronised move from start to finish at rest, planned and checked on the robot (module docstring).
+
+    limits: one per axis (node order: arms 1-3, rotational axis); h: sample time (s).
+    """
+    if len(limits) != 4:
+        raise PlannerInputError("limits", len(limits), "must give one Limits per axis (4)")
+    began = time.perf_counter()
+    q0, qf = joints_of(robot, start), joints_of(robot, finish)
+    s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
+    line = q0 + np.outer(s_grid, qf - q0)
+    gear = np.asarray(robot.gear_array, dtype=float)
+    inertia, tau_ext = rb.axis_inertia(robot, line), rb.axis_tau_ext(robot, line)
+    axes = [AxisMove(State(q0[i], 0.0, -tau_ext[0, i]), State(qf[i], 0.0, -tau_ext[-1, i]), limits[i],
+                     _model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h)) for i in range(4)]
+
+    def along(s):
+        return (gear / np.column_stack([np.interp(s, s_grid, inertia[:, i]) for i in range(4)]),
+                np.column_stack([np.interp(s, s_grid, tau_ext[:, i]) for i in range(4)]))
+
+    move = onto_true_model(robot, synchronise(axes, mode, along), axes, gear, h)
+    plan_time = time.perf_counter() - began
+    return checked(robot, move, axes, (start, finish), gear, limits, plan_time)
+
+
+def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, gear: float, h: float) -> AxisModel:
+    """An axis model whose I and tau_ext are those at the samples theta (interpolated, ends held).
+
+    theta must be monotone (a line, or a move that does not turn back); a standing axis keeps its values.
+    """
+    if theta[-1] == theta[0]:
+        return AxisModel(inertia=float(inertia[0]), gear=gear, tau_ext=float(tau_ext[0]), h=h)
+    order = np.argsort(theta, kind="stable")
+    x, i_values, c_values = theta[order], inertia[order], tau_ext[order]
+    return AxisModel(inertia=lambda th: np.interp(th, x, i_values), gear=gear,
+                     tau_ext=lambda th: np.interp(th, x, c_values), h=h)
+
+
+def _true_parameters(robot: rb.Robot, trajectories: list[Trajectory], gear: np.ndarray):
+    """(q (N + 1, 4), k (N + 1, 4), c (N + 1, 4)): joints and the true G/I, tau_ext at every sample."""
+    q = np.column_stack([t.theta for t in trajectories])
+    return q, gear / rb.axis_inertia(robot, q), rb.axis_tau_ext(robot, q)
+
+
+def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h) -> SynchronisedMove:
+    """The move with every axis' controls corrected until its re-simulation under I_i(q_k), tau_ext,i(q_k) ends on
+    its finish (module docstring); each round evaluates the robot at the joints the last one visited."""
+    trajectories = move.trajectories
+    for _ in range(TRUE_MODEL_ROUNDS):
+        _, k, c = _true_parameters(robot, trajectories, gear)
+        if _true_end_error(trajectories, axes, k, c, h) <= TRUE_MODEL_TOLERANCE:
+            break
+        trajectories = [_corrected(t, a, h, k[:, i], c[:, i]) for i, (t, a) in enumerate(zip(trajectories, axes))]
+    return SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked)
+
+
+def _corrected(trajectory: Trajectory, axis: AxisMove, h: float, k, c) -> Trajectory:
+    x0 = axis.start.as_array()
+    u = correct_with(x0, trajectory.u[:-1].copy(), axis.finish.as_array(), h, k, c)
+    x = simulate_with(x0, u, h, k, c)
+    return Trajectory(t=trajectory.t, theta=x[:, 0], omega=x[:, 1], tau=x[:, 2], u=np.append(u, 0.0), h=h,
+                      patch_index=trajectory.patch_index, k=k, c=c)
+
+
+@njit(cache=True)
+def correct_with(x0, u, finish, h, k, c):
+    """Least-norm change of every control so that the axis, with k[i] and c[i] held over step i, ends on finish.
+
+    The model is linear once the parameters are given per step, so one solve is exact:
+    u += S' (S S')^-1 e, S the end state's sensitivity to each control.
+    """
+    n = u.shape[0]
+    sens = np.empty((3, n))
+    phi = np.eye(3)
+    for i in range(n - 1, -1, -1):
+        step_b = np.array([k[i] * h ** 3 / 6.0, k[i] * h * h / 2.0, h])
+        sens[:, i] = phi @ step_b
+        step_a = np.array([[1.0, h, k[i] * h * h / 2.0], [0.0, 1.0, k[i] * h], [0.0, 0.0, 1.0]])
+        phi = phi @ step_a
+    err = finish - simulate_with(x0, u, h, k, c)[n]
+    return u + sens.T @ np.linalg.solve(sens @ sens.T, err)
+
+
+@njit(cache=True)
+def simulate_with(x0, u, h, k, c):
+    """States (len(u) + 1, 3) of one axis driven by u with G/I k[i] and tau_ext c[i] held over step i."""
+    n = u.shape[0]
+    x = np.empty((n + 1, 3))
+    x[0] = x0
+    for i in range(n):
+        x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = zoh_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, k[i], c[i])
+    return x
+
+
+def _true_end_error(trajectories, axes, k, c, h) -> float:
+    return max(float(np.max(np.abs(simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])[-1]
+                                   - a.finish.as_array())))
+               for i, (t, a) in enumerate(zip(trajectories, axes)))
+
+
+def checked(robot, move: SynchronisedMove, axes, poses, gear, limits, plan_time) -> CartesianMove:
+    """The move's checks on the robot: true-model re-simulation, workspace, deviation, ranges."""
+    h = move.trajectories[0].h
+    q, k, c = _true_parameters(robot, move.trajectories, gear)
+    ends, violation = [], 0.0
+    for i, (t, a) in enumerate(zip(move.trajectories, axes)):
+        x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])
+        ends.append(x[-1, 0])
+        violation = max(violation, check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
+    plate = rb.fk(robot, q)
+    outside = np.flatnonzero(~robot.workspace.contains(plate))
+    if outside.size:
+        raise rb.UnreachablePoint(plate[outside[0]], f"the plate leaves the workspace at t = {outside[0] * h:.4f} s")
+    target = np.asarray(poses[1].xyz, dtype=float)
+    plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
+    return CartesianMove(
+        move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
+        true_end_error_rad=_true_end_error(move.trajectories, axes, k, c, h), true_limit_violation=violation,
+        path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
+        plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
+        tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits))
+
+
+def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point (n, 3) from the segment a-b."""
+    ab = b - a
+    length2 = float(ab @ ab)
+    s = np.zeros(len(points)) if length2 == 0 else np.clip((points - a) @ ab / length2, 0.0, 1.0)
+    return np.linalg.norm(points - (a + np.outer(s, ab)), axis=1)
