@@ -38,6 +38,8 @@ def register(subparsers) -> None:
     parser.add_argument("--settle", type=float, default=0.1, help="seconds recorded after the last setpoint")
     parser.add_argument("--no-trace", action="store_true",
                         help="upload no drive trace after the move (long streams: the reports every 40 ms only)")
+    parser.add_argument("--normal-priority", action="store_true",
+                        help="real time without SCHED_FIFO, locked memory and the paused garbage collector")
     parser.add_argument("--stop-sending-after", type=float, metavar="S",
                         help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
     add_rig_arguments(parser)
@@ -114,7 +116,8 @@ def run(args) -> int:
         bar = _ProgressBar() if duration_s >= PROGRESS_MIN_S and sys.stderr.isatty() else None
         options = StreamOptions(feedforward=not args.no_feedforward, buffer_target_setpoints=args.buffer,
                                 settle_s=args.settle, record_dir=out, stop_sending_after_s=args.stop_sending_after,
-                                on_progress=bar, trace_signals=None if args.no_trace else FULL_TRACE)
+                                on_progress=bar, trace_signals=None if args.no_trace else FULL_TRACE,
+                                realtime_host=not args.normal_priority)
         try:
             result = rig.stream(trajectories, options)
         finally:
@@ -145,7 +148,9 @@ def _print_summary(result, out: Path) -> None:
         j = s["jitter_ms"]
         b = s["buffer"]
         print(f"host cycle jitter over {j['syncs']} SYNCs: median {j['median']:.3f} ms, p99 {j['p99']:.3f} ms, max {j['max']:.3f} ms")
-        print(f"buffer: target {b['target_setpoints']} setpoints, lowest {b['min_level_setpoints']}, "
-              f"depth needed {b['depth_needed_setpoints']} setpoints ({b['depth_needed_setpoints'] * 0.4:.1f} ms); "
-              f"longest gap between top-ups {b['max_topup_gap_ms']:.1f} ms")
+        print(f"margin: lowest buffer level {s['lowest_buffer_level']} of {b['target_setpoints']} setpoints "
+              f"({s['lowest_buffer_level'] * 0.4:.1f} ms); longest gap between top-ups {b['max_topup_gap_ms']:.1f} ms")
+        h = s["host"]
+        print(f"host: {h['scheduler']}, memory {'locked' if h['memory_locked'] else 'not locked'}, "
+              + ("gc paused" if h["gc_paused"] else f"gc ran {h['gc_collections']}x, longest {h['gc_max_pause_ms']:.1f} ms"))
     print(f"recordings in {out}")

@@ -21,7 +21,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import urlsplit
 
+import can
 import yaml
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits
@@ -31,11 +33,16 @@ from drives.errors import ConfigError
 
 DEFAULT_EDS = Path(__file__).with_name("axisrig_drive.eds")
 DRIVE_CYCLE_S = 4e-4
+REMOTE_INTERFACE = "remote"    # python-can-remote: a bus served over a websocket (axisrig sim --serve)
 
 
 @dataclass(frozen=True)
 class BusConfig:
-    """Passed through to python-can: interface (virtual, socketcan, pcan, kvaser...), channel, bitrate (bit/s)."""
+    """Passed through to python-can: interface (virtual, socketcan, pcan, kvaser, remote...), channel, bitrate (bit/s).
+
+    `remote` is python-can-remote's client: channel ws://host:port/ of its server,
+    such as the simulated rig that `axisrig sim --serve` serves on 127.0.0.1.
+    """
 
     interface: str = "virtual"
     channel: str = "axisrig-sim"
@@ -153,13 +160,7 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
     """Check a configuration given as plain data (the parsed YAML)."""
     top = _Mapping(data, "config")
     top.read.add("sim")   # a rig file may carry the simulation's section too (sim_bus reads it)
-    bus_data = top.mapping("bus")
-    bus = BusConfig(
-        interface=bus_data.string("interface", BusConfig.interface),
-        channel=bus_data.string("channel", BusConfig.channel),
-        bitrate=bus_data.integer("bitrate", BusConfig.bitrate, 10_000, 1_000_000),
-    )
-    bus_data.no_others()
+    bus = _bus(top.mapping("bus"))
     eds = top.path("eds", base_dir, DEFAULT_EDS)
     sync_period_s = top.number("sync_period_s", RigConfig.sync_period_s, DRIVE_CYCLE_S, 0.1)
     cycles = sync_period_s / DRIVE_CYCLE_S
@@ -191,6 +192,33 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
     if config.host_node_id in ids:
         raise ConfigError("config.host_node_id", config.host_node_id, f"must differ from the drives' node ids {ids}")
     return config
+
+
+def _bus(m: "_Mapping") -> BusConfig:
+    """The bus section: an interface python-can knows (plug-ins included), a channel it can open."""
+    interface = m.string("interface", BusConfig.interface)
+    if interface not in can.VALID_INTERFACES:
+        raise ConfigError(f"{m.where}.interface", interface, f"must be a python-can interface: {sorted(can.VALID_INTERFACES)}")
+    channel = m.string("channel", BusConfig.channel)
+    if interface == REMOTE_INTERFACE:
+        remote_address(channel, f"{m.where}.channel")
+    bus = BusConfig(interface=interface, channel=channel,
+                    bitrate=m.integer("bitrate", BusConfig.bitrate, 10_000, 1_000_000))
+    m.no_others()
+    return bus
+
+
+def remote_address(channel: str, where: str = "config.bus.channel") -> tuple[str, int]:
+    """(host, port) of a python-can-remote channel, which must be a ws://host:port/ URL."""
+    rule = "must be a ws://host:port/ URL (python-can-remote's server, e.g. the one `axisrig sim --serve` prints)"
+    try:
+        url = urlsplit(channel)
+        port = url.port
+    except ValueError:
+        raise ConfigError(where, channel, rule) from None
+    if url.scheme not in ("ws", "wss") or not url.hostname or port is None or port == 0:
+        raise ConfigError(where, channel, rule)
+    return url.hostname, port
 
 
 def _axis(data, where: str, base_dir: Path) -> AxisConfig:

@@ -34,6 +34,7 @@ from drives.drive import EMCY_TEXT
 from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
 from drives.flow import FlowControl
 from drives.monitor import Monitor, Report
+from drives.realtime_host import HostMeasures, RealtimeHost
 from drives.setpoints import SETPOINTS_PER_FRAME, AxisSetpoints, axis_setpoints, check_trajectory, stream_cycles
 from drives.sync_clock import Jitter
 
@@ -65,6 +66,7 @@ class StreamOptions:
     on_progress: Callable[[float], None] | None = None   # fraction of the stream done, at every report
     log: Callable[[str], None] = _stderr
     handle_sigint: bool = True
+    realtime_host: bool = True   # real time: SCHED_FIFO, memory locked, gc paused (drives/realtime_host.py)
 
 
 @dataclass
@@ -106,6 +108,7 @@ class StreamResult:
     max_topup_gap_s: float
     axes: dict[int, AxisOutcome]
     reports: list[Report]
+    host: HostMeasures | None = None   # what the host got for the stream (real-time priority, locked memory, gc)
 
     @property
     def buffer_depth_needed(self) -> int:
@@ -125,6 +128,7 @@ class StreamResult:
             "stopped_by": self.stopped_by,
             "lost_setpoints": self.lost_setpoints,
             "realtime": self.realtime,
+            "lowest_buffer_level": self.min_buffer_level,   # the margin: setpoints left at the worst moment
             "buffer": {"target_setpoints": self.buffer_target_setpoints, "min_level_setpoints": self.min_buffer_level,
                        "depth_needed_setpoints": self.buffer_depth_needed,
                        "max_topup_gap_ms": round(self.max_topup_gap_s * 1e3, 3)},
@@ -134,6 +138,8 @@ class StreamResult:
         if self.jitter is not None:
             out["jitter_ms"] = {"median": round(self.jitter.median_s * 1e3, 4), "p99": round(self.jitter.p99_s * 1e3, 4),
                                 "max": round(self.jitter.max_s * 1e3, 4), "syncs": self.jitter.samples}
+        if self.host is not None:
+            out["host"] = self.host.summary()
         return out
 
 
@@ -217,6 +223,8 @@ class _Streamer:
         self.monitor = Monitor(rig.network, self.nodes, rig.scalings, self.config.monitor_every_syncs,
                                self.config.sync_period_s, record)
         old_handler = self._install_sigint()
+        self.host = RealtimeHost(self.options.realtime_host and sync.realtime, self.options.log)
+        self.host.start()
         try:
             try:
                 self._prefill_and_start()
@@ -235,6 +243,7 @@ class _Streamer:
             if self.stopped_by is not None:
                 self._stop_all()
         finally:
+            self.host.stop()
             self._restore_sigint(old_handler)
             self.monitor.close()
         return self._result(load)
@@ -496,6 +505,7 @@ class _Streamer:
             max_topup_gap_s=self.max_gap_s,
             axes=axes,
             reports=self.monitor.reports,
+            host=self.host.measures,
         )
 
     def _axis_outcome(self, node: int) -> AxisOutcome:

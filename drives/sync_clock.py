@@ -15,7 +15,6 @@ reports go out at multiples of their transmission type of that count.
 """
 from __future__ import annotations
 
-import os
 import sys
 import threading
 import time
@@ -24,7 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drives.realtime_host import set_fifo
+
 SYNC_COB_ID = 0x080
+SYNC_PRIORITY = 10   # SCHED_FIFO: above the host's other threads while they stream (realtime_host.py)
 
 
 @dataclass(frozen=True)
@@ -77,11 +79,7 @@ class LockstepSync(_SyncProducer):
 
 def _raise_priority() -> str:
     """Real-time scheduling (SCHED_FIFO) for the calling thread where the OS allows it; what it got."""
-    try:
-        os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(10))
-        return "SCHED_FIFO"
-    except (AttributeError, OSError):
-        return "normal"
+    return "normal" if set_fifo(threading.get_native_id(), SYNC_PRIORITY) else "SCHED_FIFO"
 
 
 class RealtimeSync(_SyncProducer):
