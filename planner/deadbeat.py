@@ -7,13 +7,15 @@ reference in three samples, so it reaches the finish three samples after the
 trajectory does, and its control signal must stay inside the limits.
 
 `resimulate`: the trajectory's own u through the true model (the model's
-functions themselves, not the planner's table), state by state.
+functions themselves, not the planner's table; varying ones integrated as the
+continuous dynamics), state by state.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from planner.model import AxisModel, Limits
 from planner.steps import zoh_step
@@ -71,13 +73,32 @@ def follow_deadbeat(trajectory: Trajectory, model: AxisModel, limits: Limits,
 
 
 def resimulate(trajectory: Trajectory, model: AxisModel) -> np.ndarray:
-    """States (N + 1, 3) from the trajectory's start under its own u, through the true model."""
+    """States (N + 1, 3) from the trajectory's start under its own u, through the true model.
+
+    Constant parameters: the exact ZOH step. Varying ones: the continuous
+    dynamics, I and tau_ext changing within each step as the model's own
+    functions say, integrated by scipy (DOP853, relative tolerance 1e-12),
+    independent of the planner's table and its Runge-Kutta step.
+    """
     x = np.empty((trajectory.samples + 1, 3))
     x[0] = [trajectory.theta[0], trajectory.omega[0], trajectory.tau[0]]
     for i in range(trajectory.samples):
-        k, c = model.k_and_c(float(x[i, 0]))
-        x[i + 1] = zoh_step(x[i, 0], x[i, 1], x[i, 2], trajectory.u[i], model.h, k, c)
+        if model.varying:
+            x[i + 1] = continuous_step(model, x[i], float(trajectory.u[i]))
+        else:
+            k, c = model.k_and_c(float(x[i, 0]))
+            x[i + 1] = zoh_step(x[i, 0], x[i, 1], x[i, 2], trajectory.u[i], model.h, k, c)
     return x
+
+
+def continuous_step(model: AxisModel, x: np.ndarray, u: float) -> np.ndarray:
+    """The state h after x under u held: theta' = omega, omega' = G (tau + tau_ext(theta)) / I(theta), tau' = u."""
+    def derivative(_, state):
+        k, c = model.k_and_c(float(state[0]))
+        return [state[1], k * (state[2] + c), u]
+
+    scale = np.maximum(np.abs(x), 1.0)
+    return solve_ivp(derivative, (0.0, model.h), x, method="DOP853", rtol=1e-12, atol=1e-14 * scale).y[:, -1]
 
 
 def resimulated_check(trajectory: Trajectory, model: AxisModel, limits: Limits) -> tuple[float, LimitCheck]:

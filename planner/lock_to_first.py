@@ -44,7 +44,7 @@ from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH
 from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
                             problem_of, sized)
 from planner.steps import sampled, simulate
-from planner.varying import correct_end, refine_patch
+from planner.varying import correct_end_within, refine_patch
 
 # With varying dynamics the search's held parameters can misjudge N by a sample or two.
 VARYING_EXTRA_SAMPLES = 20
@@ -76,7 +76,7 @@ def lock_to_first(x0, finish, h, limits, table, varying):
         if pair is not None:
             (above, u_above), (below, u_below) = pair
             u, patch_index = blend(above, below, u_above, u_below, finish[0])
-            return sampled(x0, correct_end(x0, u, finish, h, *table), h, *table), patch_index
+            return sampled(x0, correct_end_within(x0, u, finish, h, limits, *table), h, *table), patch_index
     return None
 
 

@@ -11,10 +11,8 @@ from planner.trajectory import Trajectory
 # Where a planned trajectory may end from the finish, relative to max(1 rad, |theta_f|) for
 # the position and to the limits' ranges for velocity and torque: rounding only.
 FINISH_TOLERANCE = 1e-12
-# With varying dynamics the windows hold k and c for a few samples and the end
-# is corrected afterwards; planning against limits this much tighter keeps the
-# result inside the true ones. Each margin is tried until the result is feasible.
-VARYING_MARGINS = (1e-2, 3e-2, 1e-1, 3e-1)
+# Plans of a varying axis at most: the limits as given, then drawn in where the last one broke them.
+VARYING_ATTEMPTS = 5
 
 
 def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel()) -> Trajectory:
@@ -45,13 +43,33 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
             raise PlanningFailed(f"the trajectory from {start} ends at {trajectory.final_state.tolist()}, "
                                  f"not on {finish}")
         return trajectory
-    for margin in VARYING_MARGINS:
-        found = lock_to_first(x0, xf, float(model.h), limits.as_array() * (1.0 - margin), table, True)
-        if found is not None:
-            trajectory = trajectory_from_rows(*found, model.h)
-            if trajectory.check(limits).feasible() and abs(trajectory.theta[-1] - finish.theta) <= 1e-6:
-                return trajectory
+    planned = limits
+    for _ in range(VARYING_ATTEMPTS):
+        found = lock_to_first(x0, xf, float(model.h), planned.as_array(), table, True)
+        if found is None:
+            break
+        trajectory = trajectory_from_rows(*found, model.h)
+        check = trajectory.check(limits)
+        if check.feasible() and ends_on(trajectory, finish, limits):
+            return trajectory
+        planned = tightened(planned, check)
     raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
+
+
+def tightened(limits: Limits, check) -> Limits:
+    """The limits with each violated pair (u, tau or omega) drawn in by twice its violation, the others kept.
+
+    Varying dynamics only: the push paths predict their braking onto the
+    velocity limit with the parameters held, so they can pass it by a little;
+    planning again against a limit drawn in by that much keeps the true one.
+    """
+    fields = {}
+    for name in ("u", "tau", "w"):
+        violation = getattr(check, "omega" if name == "w" else name)
+        factor = 1.0 - 2.0 * violation if violation > 0 else 1.0
+        fields[f"{name}_max"] = getattr(limits, f"{name}_max") * factor
+        fields[f"{name}_min"] = getattr(limits, f"{name}_min") * factor
+    return Limits(**fields)
 
 
 def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planner.steps import k_c_at, push_path, simulate, zoh_step
+from planner.steps import k_c_at, push_path, real_step, simulate
 
 
 @njit(cache=True)
@@ -43,8 +43,7 @@ def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta
             tau = fwd[fi, p, 2]
             for step in range(q + 2):
                 u = a if step == 0 else (b if step == q + 1 else u_sync)
-                k, c = k_c_at(theta, theta0, dtheta, k_table, c_table)
-                theta, omega, tau = zoh_step(theta, omega, tau, u, h, k, c)
+                theta, omega, tau = real_step(theta, omega, tau, u, h, theta0, dtheta, k_table, c_table)
             total = (back[j, 2] - tau) / h
             da = ((back[j, 1] - omega) - total * k0 * h * h / 2.0) / (k0 * h * (q + 1) * h)
             a += da
@@ -68,29 +67,76 @@ def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta
     return ok, value, u
 
 
+# Gauss-Newton rounds of `correct_end` at most, and where they stop (relative to position and 1 rad/s, 1 Nm).
+CORRECTION_ROUNDS = 12
+CORRECTION_TOLERANCE = 1e-14
+
+
 @njit(cache=True)
 def correct_end(x0, u, finish, h, theta0, dtheta, k_table, c_table):
-    """Least-norm correction of all controls so that the simulated end meets finish.
+    """`weighted_correction` with every control weighed alike."""
+    return weighted_correction(x0, u, np.ones(u.shape[0]), finish, h, theta0, dtheta, k_table, c_table)
+
+
+@njit(cache=True)
+def correct_end_within(x0, u, finish, h, limits, theta0, dtheta, k_table, c_table):
+    """`weighted_correction` that leaves the controls on a limit alone where it can.
+
+    A control at a u limit, or whose step starts or ends on a torque or
+    velocity limit, weighs FREE_WEIGHT less: moving it would break that limit.
+    The change then falls on the window and the ramps' partial steps.
+    """
+    x = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
+    weights = np.ones(u.shape[0])
+    near = ACTIVE_FRACTION
+    for i in range(u.shape[0]):
+        on_u = min(u[i] - limits[0], limits[1] - u[i]) <= near * (limits[1] - limits[0])
+        on_tau = False
+        on_w = False
+        for s in (i, i + 1):
+            on_tau = on_tau or min(x[s, 2] - limits[2], limits[3] - x[s, 2]) <= near * (limits[3] - limits[2])
+            on_w = on_w or min(x[s, 1] - limits[4], limits[5] - x[s, 1]) <= near * (limits[5] - limits[4])
+        if on_u or on_tau or on_w:
+            weights[i] = FREE_WEIGHT
+    return weighted_correction(x0, u, weights, finish, h, theta0, dtheta, k_table, c_table)
+
+
+# A control within this fraction of a range from a limit is on it, and weighs this much in the correction.
+ACTIVE_FRACTION = 1e-3
+FREE_WEIGHT = 1e-6
+
+
+@njit(cache=True)
+def weighted_correction(x0, u, weights, finish, h, theta0, dtheta, k_table, c_table):
+    """Weighted least-norm correction of the controls so that the simulated end meets finish.
 
     Needed only for varying dynamics, where interpolating two exact patched
-    trajectories is not exact. The correction is spread over every sample
-    (u += J' (J J')^-1 e, J the end state's sensitivity to each control with the
-    parameters held per step), so it is tiny per sample; Gauss-Newton, a few rounds.
+    trajectories is not exact. The correction is spread over the samples
+    (u += W J' (J W J')^-1 e, J the end state's sensitivity to each control, W
+    the weights), so it is tiny per sample; Gauss-Newton. J linearises each
+    step at its middle, with the acceleration's slope over theta
+    (g = d(k (tau + c))/dtheta), so the rounds converge fast to rounding.
     """
     n = u.shape[0]
     sens = np.empty((3, n))
-    for _ in range(6):
+    scale = np.array([max(1.0, abs(finish[0])), 1.0, 1.0])
+    for _ in range(CORRECTION_ROUNDS):
         x = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
         err = finish - x[n]
-        scale = np.array([max(1.0, abs(finish[0])), 1.0, 1.0])
-        if np.all(np.abs(err) <= 1e-14 * scale):
+        if np.all(np.abs(err) <= CORRECTION_TOLERANCE * scale):
             break
         phi = np.eye(3)
         for i in range(n - 1, -1, -1):
-            k, c = k_c_at(x[i, 0], theta0, dtheta, k_table, c_table)
+            middle = 0.5 * (x[i, 0] + x[i + 1, 0])
+            torque = x[i, 2] + 0.5 * u[i] * h
+            k, c = k_c_at(middle, theta0, dtheta, k_table, c_table)
+            k_hi, c_hi = k_c_at(middle + dtheta, theta0, dtheta, k_table, c_table)
+            k_lo, c_lo = k_c_at(middle - dtheta, theta0, dtheta, k_table, c_table)
+            g = (k_hi * (torque + c_hi) - k_lo * (torque + c_lo)) / (2.0 * dtheta)
             step_b = np.array([k * h ** 3 / 6.0, k * h * h / 2.0, h])
             sens[:, i] = phi @ step_b
-            step_a = np.array([[1.0, h, k * h * h / 2.0], [0.0, 1.0, k * h], [0.0, 0.0, 1.0]])
+            step_a = np.array([[1.0 + g * h * h / 2.0, h, k * h * h / 2.0], [g * h, 1.0, k * h], [0.0, 0.0, 1.0]])
             phi = phi @ step_a
-        u = u + sens.T @ np.linalg.solve(sens @ sens.T, err)
+        weighted = sens * weights
+        u = u + weighted.T @ np.linalg.solve(weighted @ sens.T, err)
     return u
