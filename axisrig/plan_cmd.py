@@ -21,8 +21,15 @@ DEFAULT_AXIS = {"inertia": 0.1, "gear": 33.0, "tau_ext": 0.0, "h": 4e-4}
 def register(subparsers) -> None:
     parser = subparsers.add_parser("plan", help="plan a time-optimal trajectory (lock to first)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--to", type=float, metavar="THETA", help="rest to rest from 0 to THETA (rad)")
+    where.add_argument("--to", metavar="THETA | x,y,z[,phi]",
+                       help="rest to rest from 0 to THETA (rad); with --robot the plate's target (m, rad)")
     where.add_argument("--batch", metavar="FILE", help="JSON Lines of cases; one JSON result per line")
+    where.add_argument("--waypoints", metavar="FILE", help="with --robot: a path of Cartesian points (planner/waypoints.py)")
+    parser.add_argument("--robot", nargs="?", const="", metavar="FILE",
+                        help="plan the whole robot in Cartesian space (default robot file: examples/flexpicker.yaml)")
+    parser.add_argument("--from", dest="from_pose", metavar="x,y,z[,phi]", help="with --robot: the plate's start (m, rad)")
+    parser.add_argument("--sync", choices=("time", "line"),
+                        help="with --robot: time-synchronised (default) or a straight line in joint space")
     parser.add_argument("--start", metavar="THETA,OMEGA,TAU", help="start state (rad, rad/s, Nm)")
     parser.add_argument("--finish", metavar="THETA,OMEGA,TAU", help="finish state (rad, rad/s, Nm)")
     for name, unit in (("u", "Nm/s"), ("tau", "Nm"), ("w", "rad/s")):
@@ -51,6 +58,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    if args.robot is not None or args.waypoints or args.from_pose:
+        return _run_robot(args)
     model, limits = _model_and_limits(args)
     if args.batch:
         if args.approach != "lock-to-first":
@@ -171,10 +180,40 @@ def _states(args, model: AxisModel) -> tuple[State, State]:
     if args.to is not None:
         if args.start or args.finish:
             raise UserError("--to plans rest to rest from 0; give either --to or --start and --finish")
-        return rest_state(0.0, model), rest_state(args.to, model)
+        return rest_state(0.0, model), rest_state(require_number("--to", args.to), model)
     if not (args.start and args.finish):
         raise UserError("give --to THETA, or --start THETA,OMEGA,TAU and --finish THETA,OMEGA,TAU, or --batch FILE")
     return parse_state("--start", args.start), parse_state("--finish", args.finish)
+
+
+def require_number(field: str, text) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise PlannerInputError(field, text, "must be a number (rad); a Cartesian x,y,z needs --robot") from None
+
+
+def _run_robot(args) -> int:
+    """--robot: the synchronised move (or waypoint path) of all four axes, one call into planner.waypoints."""
+    from planner.cartesian import ROBOT_LIMITS
+    from planner.waypoints import plan_request, write_csv
+
+    given = {name: getattr(args, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")
+             if getattr(args, name) is not None}
+    limits = limits_from({**ROBOT_LIMITS, **given})
+    _warm_up()
+    path = plan_request(args.robot, args.from_pose, args.to, args.waypoints, [limits] * 4,
+                        args.h if args.h is not None else DEFAULT_AXIS["h"], args.sync)
+    result = path.summary()
+    if args.csv:
+        write_csv(args.csv, path.columns())
+    if args.json:
+        print(json.dumps(result, default=float))
+    else:
+        print(f"{result['samples']} samples, {result['duration_s'] * 1e3:.1f} ms, feasible: {result['feasible']}, "
+              f"synchronized: {result['synchronized']}, path deviation {result['path_deviation_mm']:.2f} mm, "
+              f"planned in {result['plan_time_s'] * 1e3:.1f} ms")
+    return 0
 
 
 def rest_state(theta: float, model: AxisModel) -> State:

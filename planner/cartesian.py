@@ -1,8 +1,8 @@
 """Cartesian moves of the FlexPicker: IK at the ends, a synchronised joint move between, checked on the robot.
 
 A move from plate position p0 (tool angle phi0) to pf: the joint start and
-finish come from the robot's inverse kinematics (at rest: omega = 0, the
-torque that holds gravity); each axis gets the inertia I_i and gravity torque
+finish come from the robot's inverse kinematics (joint velocities from the
+plate's through the Jacobian, no acceleration: the torque that holds gravity); each axis gets the inertia I_i and gravity torque
 tau_ext,i it sees along the straight joint-space line between them
 (`robot.axis_inertia`, `robot.axis_tau_ext`, evaluated at LINE_POINTS
 fractions and interpolated), and `synchronised.synchronise` plans all four
@@ -44,14 +44,34 @@ TRUE_MODEL_ROUNDS = 6
 TRUE_MODEL_TOLERANCE = 1e-9
 # Plate end error (m) the issue asks for.
 PLATE_TOLERANCE = 1e-6
+# Limits of every robot axis unless given (motor side; the large case of DESIGN.md's table).
+ROBOT_LIMITS = {"u_max": 2000.0, "tau_max": 10.0, "w_max": 30.0}
 
 
 @dataclass(frozen=True)
 class Pose:
-    """A plate position (m, thesis frame: y up) and tool angle phi (rad)."""
+    """A plate position (m, thesis frame: y up) and tool angle phi (rad); velocity (m/s) and phi_rate (rad/s)
+    non-zero to pass through it (no acceleration there)."""
 
     xyz: tuple[float, float, float]
     phi: float = 0.0
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    phi_rate: float = 0.0
+
+    @property
+    def at_rest(self) -> bool:
+        return not any(self.velocity) and self.phi_rate == 0.0
+
+
+def parse_pose(field: str, text: str) -> Pose:
+    """x,y,z[,phi] (m, rad) as a Pose at rest; PlannerInputError naming the field otherwise."""
+    try:
+        numbers = [float(part) for part in str(text).split(",")]
+    except ValueError:
+        numbers = []
+    if len(numbers) not in (3, 4) or not all(np.isfinite(numbers)):
+        raise PlannerInputError(field, text, "must be x,y,z or x,y,z,phi (m, rad), finite numbers")
+    return Pose(tuple(numbers[:3]), numbers[3] if len(numbers) == 4 else 0.0)
 
 
 @dataclass
@@ -104,9 +124,17 @@ def joints_of(robot: rb.Robot, pose: Pose) -> np.ndarray:
     return rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
 
 
+def joint_rates(robot: rb.Robot, pose: Pose) -> np.ndarray:
+    """Joint velocities (rad/s) of a pose's plate velocity and phi rate: dtheta/dp v, and phi_rate."""
+    if pose.at_rest:
+        return np.zeros(4)
+    arms = rb.jacobian(robot, np.asarray(pose.xyz, dtype=float)) @ np.asarray(pose.velocity, dtype=float)
+    return np.append(arms, pose.phi_rate)
+
+
 def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limits], h: float = 4e-4,
                    mode: str = "time") -> CartesianMove:
-    """The synchronised move from start to finish at rest, planned and checked on the robot (module docstring).
+    """The synchronised move from start to finish, planned and checked on the robot (module docstring).
 
     limits: one per axis (node order: arms 1-3, rotational axis); h: sample time (s).
     """
@@ -114,11 +142,12 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
         raise PlannerInputError("limits", len(limits), "must give one Limits per axis (4)")
     began = time.perf_counter()
     q0, qf = joints_of(robot, start), joints_of(robot, finish)
+    rates = [joint_rates(robot, pose) for pose in (start, finish)]
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     line = q0 + np.outer(s_grid, qf - q0)
     gear = np.asarray(robot.gear_array, dtype=float)
     inertia, tau_ext = rb.axis_inertia(robot, line), rb.axis_tau_ext(robot, line)
-    axes = [AxisMove(State(q0[i], 0.0, -tau_ext[0, i]), State(qf[i], 0.0, -tau_ext[-1, i]), limits[i],
+    axes = [AxisMove(State(q0[i], rates[0][i], -tau_ext[0, i]), State(qf[i], rates[1][i], -tau_ext[-1, i]), limits[i],
                      _model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h)) for i in range(4)]
 
     def along(s):
