@@ -15,8 +15,13 @@ FINISH_TOLERANCE = 1e-12
 VARYING_ATTEMPTS = 5
 
 
-def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel()) -> Trajectory:
+def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel(),
+         brake_start: bool = False) -> Trajectory:
     """The time-optimal trajectory on the grid h from start to finish ("lock to first", thesis 3.7).
+
+    brake_start: a start outside the limits or not recoverable is braked back into
+    them as fast as the jerk and torque limits allow and planned on from there
+    (planner/braking.py; `Trajectory.braking_samples` says how long), not refused.
 
     Raises PlannerInputError for limits that break Eq. 2.34, numbers that are not
     finite or outside the numeric range (`model.NUMERIC_RANGE`), states outside
@@ -27,6 +32,9 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
     """
     validate_limits(limits)
     validate_constants(model)
+    if brake_start:
+        from planner.braking import braked_plan   # it plans on with plan()
+        return braked_plan(start, finish, limits, model)
     low, high = move_range(start, finish, limits, model)
     validate_dynamics(model, limits, low, high)
     validate_state("start", start, limits, model, backward=False)

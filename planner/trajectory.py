@@ -39,7 +39,9 @@ class Trajectory:
 
     u[k] acts on [t_k, t_k+1) (zero-order hold); u[N] = 0, the finish is held.
     tau is the motor torque: the feedforward a drive gets. k[] and c[] are the
-    model's G/I and tau_ext at each sample, kept for the checks.
+    model's G/I and tau_ext at each sample, kept for the checks. braking_samples:
+    the first samples brake a start from outside the limits back into them
+    (`plan(..., brake_start=True)`, planner/braking.py); 0 for a start inside.
     """
 
     t: np.ndarray
@@ -51,6 +53,7 @@ class Trajectory:
     patch_index: int
     k: np.ndarray
     c: np.ndarray
+    braking_samples: int = 0
 
     @property
     def samples(self) -> int:
