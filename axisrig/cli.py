@@ -23,6 +23,7 @@ SUBCOMMAND_MODULES = [
     "axisrig.sim_cmd",
     "axisrig.reproduce_cmd",
     "axisrig.robot_cmd",
+    "axisrig.session_cmd",
 ]
 
 

@@ -160,6 +160,7 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
     """Check a configuration given as plain data (the parsed YAML)."""
     top = _Mapping(data, "config")
     top.read.add("sim")   # a rig file may carry the simulation's section too (sim_bus reads it)
+    top.read.add("session")   # and how `axisrig session` identifies the axes (ident/session_config.py)
     bus = _bus(top.mapping("bus"))
     eds = top.path("eds", base_dir, DEFAULT_EDS)
     sync_period_s = top.number("sync_period_s", RigConfig.sync_period_s, DRIVE_CYCLE_S, 0.1)

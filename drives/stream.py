@@ -32,6 +32,7 @@ from drives.bus_load import check_bus_load
 from drives.config import DRIVE_CYCLE_S
 from drives.drive import EMCY_TEXT
 from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
+from drives.feedforward import DRIVE_DEFAULTS, applied, axis_feedforward, model_used
 from drives.flow import FlowControl
 from drives.monitor import Monitor, Report
 from drives.realtime_host import HostMeasures, RealtimeHost
@@ -57,7 +58,8 @@ class StreamOptions:
     """How to stream; defaults from the rig configuration where it has them."""
 
     feedforward: bool = True
-    torque_lead_s: float | None = None             # None: the drive's current-loop delay (ICTRL_MODEL)
+    torque_lead_s: float | None = None             # None: the identified current loop's delay, else ICTRL_MODEL's
+    model_feedforward: bool = True                 # add the axis model's friction map (drives/feedforward.py)
     buffer_target_setpoints: int | None = None     # default: config.buffer_target_setpoints
     settle_s: float = 0.1                          # drive time recorded after the last setpoint (s)
     trace_signals: tuple[int, ...] | None = FULL_TRACE   # None: no trace upload
@@ -108,6 +110,7 @@ class StreamResult:
     max_topup_gap_s: float
     axes: dict[int, AxisOutcome]
     reports: list[Report]
+    models: dict[int, str] = field(default_factory=dict)   # per axis: the model its feedforward came from
     host: HostMeasures | None = None   # what the host got for the stream (real-time priority, locked memory, gc)
 
     @property
@@ -134,6 +137,7 @@ class StreamResult:
                        "max_topup_gap_ms": round(self.max_topup_gap_s * 1e3, 3)},
             "final_position_error_increments": {
                 str(n): a.final_actual_increments - a.final_target_increments for n, a in self.axes.items()},
+            "model": {str(n): line for n, line in self.models.items()},
         }
         if self.jitter is not None:
             out["jitter_ms"] = {"median": round(self.jitter.median_s * 1e3, 4), "p99": round(self.jitter.p99_s * 1e3, 4),
@@ -156,8 +160,14 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
         options.log(warning)
     cycles = stream_cycles(list(plans.values()))
 
-    leads = {node: rig.drive(node).current_loop_delay_s() if options.torque_lead_s is None else options.torque_lead_s
-             for node in plans}
+    # The planned torque is checked above; the axis model's friction goes on top of it (thesis 4.4).
+    feedforwards = {node: axis_feedforward(config.axis(node)) if options.model_feedforward else DRIVE_DEFAULTS
+                    for node in plans}
+    plans = {node: applied(feedforwards[node], trajectory) for node, trajectory in plans.items()}
+    drive_leads = {node: rig.drive(node).current_loop_delay_s() for node in plans}
+    leads = {node: _torque_lead_s(options, feedforwards[node], drive_leads[node]) for node in plans}
+    models = {node: model_used(config.axis(node), feedforwards[node], drive_leads[node]) if options.feedforward
+              else "no torque feedforward" for node in plans}
 
     def setpoints_from_here() -> dict[int, AxisSetpoints]:
         return {node: axis_setpoints(node, config.axis(node).name, trajectory, rig.scalings[node],
@@ -173,7 +183,16 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
         drive.write_at(0x2200, 3, STREAM_IDLE)
     setpoints = setpoints_from_here()
     streamer = _Streamer(rig, setpoints, cycles, options)
-    return streamer.run(load)
+    result = streamer.run(load)
+    result.models = models
+    return result
+
+
+def _torque_lead_s(options: StreamOptions, feedforward, drive_lead_s: float) -> float:
+    """The lead asked for, else the identified current loop's delay, else the drive's (ICTRL_MODEL)."""
+    if options.torque_lead_s is not None:
+        return options.torque_lead_s
+    return drive_lead_s if feedforward.torque_lead_s is None else feedforward.torque_lead_s
 
 
 def _by_node(rig, trajectories) -> dict:

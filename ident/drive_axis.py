@@ -36,6 +36,14 @@ def _trace_dict(t_s, data: np.ndarray) -> dict:
             "tau_ref_nm": data[:, 2], "tau_nm": data[:, 3]}
 
 
+def _only_settling(result, outcome, cycles: int) -> bool:
+    """The whole motion ran and only the end-of-stream in-position check missed: Coulomb friction
+    holds the arm a few increments off while the speed loop's integral creeps up. An experiment
+    measured during the motion keeps its trace; a stream of the planner's moves still reports it."""
+    return result.cycles >= cycles and getattr(outcome, "on_target", True) is False and \
+        "off its target" in result.stopped_by
+
+
 class DriveAxis:
     """ExperimentAxis for node `node_id` of an open `drives.Rig`."""
 
@@ -89,12 +97,14 @@ class DriveAxis:
 
     def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
         self._set_mode(CSP)
-        options = StreamOptions(trace_signals=TRACE_SIGNALS, log=lambda line: None, settle_s=0.0)
+        # the experiment's own feedforward only: it measures what the axis model leaves out
+        options = StreamOptions(trace_signals=TRACE_SIGNALS, log=lambda line: None, settle_s=0.0,
+                                model_feedforward=False)
         result = self.rig.stream({self.node_id: Motion(np.asarray(theta_rad, float), np.asarray(tau_ff_nm, float))},
                                  options)
-        if result.stopped_by:
-            raise ExperimentConfigError(f"node {self.node_id}: the experiment's motion stopped: {result.stopped_by}")
         outcome = result.axes[self.node_id]
+        if result.stopped_by and not _only_settling(result, outcome, len(theta_rad) - 1):
+            raise ExperimentConfigError(f"node {self.node_id}: the experiment's motion stopped: {result.stopped_by}")
         # The stream's trace starts one tick after the stream; t_s = 0 at its first cycle.
         data = np.column_stack([outcome.trace[name] for name in
                                 ("position_rad", "velocity_rad_s", "torque_reference_nm", "torque_actual_nm")])

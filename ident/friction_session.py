@@ -8,7 +8,7 @@ of torque demand minus feedforward over the constant-speed part.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,7 @@ from ident.recording import RecordingWriter
 
 FRICTION_COLUMNS = TRACE_COLUMNS + ["tau_ff_nm"]
 APPROACH_S = 0.5
+RUN_UP_SETTLE_S = 0.1   # five time constants of the 50/s position loop
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,24 @@ def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str 
     for number, (name, speed, table_from) in enumerate(plan):
         table = passes[table_from].friction if table_from else None
         passes[name] = run_pass(axis, settings, speed, table, out_dir, f"friction_{name}")
+        progress(number + 1, len(plan))
+    return passes
+
+
+def run_map(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
+            progress: Progress = no_progress) -> dict:
+    """The friction map of thesis 4.4 in both directions: the range crossed at the low and the high
+    speed forward and back (`friction_{low,high}_{up,down}.csv`), no feedforward."""
+    settings.check()
+    passes = {}
+    plan = [(f"{speed}_{way}", getattr(settings, f"{speed}_speed_rad_s"), way == "down")
+            for speed in ("low", "high") for way in ("up", "down")]
+    for number, (name, speed, down) in enumerate(plan):
+        # the run-up lasts RUN_UP_SETTLE_S at least: the loops settle before the range
+        way = replace(settings, run_up_rad=max(settings.run_up_rad, speed * RUN_UP_SETTLE_S))
+        if down:
+            way = replace(way, start_rad=settings.end_rad, end_rad=settings.start_rad)
+        passes[name] = run_pass(axis, way, speed, None, out_dir, f"friction_{name}")
         progress(number + 1, len(plan))
     return passes
 

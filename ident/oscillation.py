@@ -70,6 +70,22 @@ def oscillation_inertia(t_s, tau_motor_nm, amplitude_rad: float, omega_rad_s: fl
                               int(used.sum()))
 
 
+def fundamental_inertia(t_s, tau_motor_nm, theta_rad, omega_rad_s: float, gear: float) -> float:
+    """Inertia at the arm (kg m^2) from the torque's fundamental: Eq. 2.26 in the least-squares sense.
+
+    Over whole periods, tau = s sin(omega t + phase) + c cos(omega t + phase) + offset with the
+    actual position's phase; I = -G s / (A omega^2). Unlike the per-sample ratio of Eq. 2.26 this
+    is blind to the torque's harmonics (friction distorts the motion: a third harmonic of 1.5 % of
+    the fundamental biases the per-sample mean by about +1 %), to friction and viscous torque
+    (in phase with the speed, the cos term) and to a constant torque.
+    """
+    t = np.asarray(t_s, dtype=float)
+    amplitude, phase = sine_fit(t, np.asarray(theta_rad, dtype=float), omega_rad_s)
+    basis = np.column_stack((np.sin(omega_rad_s * t + phase), np.cos(omega_rad_s * t + phase), np.ones_like(t)))
+    (in_phase, _, _), *_ = np.linalg.lstsq(basis, np.asarray(tau_motor_nm, dtype=float), rcond=None)
+    return float(-gear * in_phase / (amplitude * omega_rad_s**2))
+
+
 def chosen_inertia(results: list[OscillationInertia]) -> OscillationInertia:
     """The frequency with the lowest variance (thesis 4.3 chose 10 Hz for that reason)."""
     return min(results, key=lambda result: result.variance)

@@ -2,7 +2,7 @@
 
 A rig file holds the simulation under a top-level ``sim:`` key; the rest of the
 file belongs to the host side (drives/rig.example.yaml) and is not read here, and
-a file without ``sim:`` gives the IRB 340 defaults. A mapping passed directly may
+a file without ``sim:`` gives the (realistic) IRB 340. A mapping passed directly may
 be the section itself::
 
     sim:
@@ -13,6 +13,15 @@ be the section itself::
 
 Every field of `AxisPlant` may appear in ``defaults`` and under each axis; a
 name that is not a field, or a value that breaks its rule, is a `SimConfigError`.
+
+``profile`` says what the fields start from. ``realistic`` (the default) is a rig
+that identification has something to find on: inertia 25 % above the drive's
+defaults, more friction, a current loop off Eq. 4.11, and coloured measurement
+noise on torque and position (seeded by ``seed``), at levels that bias an
+order-2 least-squares fit of the current loop so that the cross-correlation test
+flags it while IV passes (thesis 4.5). ``ideal`` is the drive's defaults exactly
+(`AxisPlant()`, the values the EDS and drives/config assume), noise-free: for
+tests that need the nominal physics.
 """
 from __future__ import annotations
 
@@ -98,6 +107,25 @@ _RULES = {
 # (top arm 0.0141 + lower arm 0.0084 kg m^2, thesis 4.2).
 IRB340_AXES = {1: {}, 2: {}, 3: {}, 4: {"inertia_kg_m2": 0.0225}}
 
+# The realistic profile: the truth differs from the drive's defaults (AxisPlant) by this much.
+REALISTIC_INERTIA_SCALE = 1.25
+REALISTIC = {
+    "coulomb_nm": 0.06, "coulomb_ripple_nm": 0.015, "viscous_nm_per_rad_s": 0.004,
+    "current_zero_rad_s": 700.0, "current_pole_1_rad_s": 320.0, "current_pole_2_rad_s": 6500.0,
+    # first-order coloured noise, 100 Hz corner: order-2 LS of the current loop is biased by ~20 %
+    "torque_noise_nm": 0.02, "position_noise_inc": 2.0, "noise_corner_hz": 100.0,
+}
+PROFILES = ("realistic", "ideal")
+
+
+def profile_axis(node: int, profile: str) -> dict:
+    """The AxisPlant fields of node `node` before the rig file's own: the IRB 340 axis, made realistic."""
+    nominal = IRB340_AXES.get(node, {})
+    if profile == "ideal":
+        return dict(nominal)
+    inertia = nominal.get("inertia_kg_m2", AxisPlant.inertia_kg_m2)
+    return {**nominal, **REALISTIC, "inertia_kg_m2": REALISTIC_INERTIA_SCALE * inertia}
+
 
 @dataclass(frozen=True)
 class RigConfig:
@@ -156,7 +184,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     data = data.get("sim") or {}
     if not isinstance(data, dict):
         raise SimConfigError(prefix, data, "must be a mapping")
-    known = {"node_ids", "defaults", "axes", "seed"}
+    known = {"node_ids", "defaults", "axes", "seed", "profile"}
     for key in data:
         if key not in known:
             raise SimConfigError(f"{prefix}.{key}", data[key], f"no such field; known: {', '.join(sorted(known))}")
@@ -168,6 +196,9 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SimConfigError(f"{prefix}.seed", seed, "must be an integer >= 0")
+    profile = data.get("profile", "realistic")
+    if profile not in PROFILES:
+        raise SimConfigError(f"{prefix}.profile", profile, f"must be one of {', '.join(PROFILES)}")
     defaults = _axis(data.get("defaults") or {}, f"{prefix}.defaults")
     per_axis = data.get("axes") or {}
     if not isinstance(per_axis, dict):
@@ -177,7 +208,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
             raise SimConfigError(f"{prefix}.axes.{node}", per_axis[node], f"no such node; node_ids = {list(ids)}")
     axes = {}
     for node in ids:
-        entries = {**IRB340_AXES.get(node, {}), **defaults,
+        entries = {**profile_axis(node, profile), **defaults,
                    **_axis(per_axis.get(node) or {}, f"{prefix}.axes.{node}")}
         axes[node] = AxisPlant(**entries)
     return RigConfig(node_ids=tuple(ids), axes=axes, seed=seed)

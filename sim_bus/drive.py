@@ -128,9 +128,8 @@ class SimDrive:
         self.v[(0x2001, 0)] = plant.pos_kv_per_s
         self.v[(0x2002, 0)] = plant.speed_kv_a_s_per_rad
         self.v[(0x2003, 0)] = plant.speed_tn_s
-        for sub, value in enumerate((plant.current_gain_per_s, plant.current_zero_rad_s,
-                                     plant.current_pole_1_rad_s, plant.current_pole_2_rad_s), start=1):
-            self.v[(0x2004, sub)] = value
+        # ICTRL_MODEL (0x2004) keeps the EDS' nominal Eq. 4.11, as a drive's parameter would:
+        # the true loop of the plant may differ (sim_bus.config's realistic profile), identification finds it.
         self.v[(0x2005, 0)] = plant.inertia_kg_m2
         self.v[(0x2006, 0)] = plant.tau_ext_nm
         self.v[(0x6091, 1)] = int(plant.gear)

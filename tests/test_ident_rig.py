@@ -14,6 +14,7 @@ timeouts: {sdo_s: 5.0, state_change_s: 5.0, monitor_s: 10.0}
 axes:
   - {node_id: 1, limits: {tau_max: 2.0, omega_max: 3.0}}
 sim:
+  profile: ideal
   node_ids: [1]
   defaults: {torque_noise_nm: 0.02, noise_corner_hz: 100.0, holding_brake: false}
 """
@@ -69,6 +70,7 @@ timeouts: {sdo_s: 5.0, state_change_s: 5.0}
 axes:
   - {node_id: 1}
 sim:
+  profile: ideal
   node_ids: [1]
   defaults: {holding_brake: false, gravity_nm: 0.2, gravity_angle_rad: -1.5707963267948966,
              coulomb_nm: 0.0, coulomb_ripple_nm: 0.0}

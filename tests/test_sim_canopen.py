@@ -19,7 +19,7 @@ def bus():
     boot_ups: list[tuple[int, bytes]] = []
     for node_id in (1, 4):
         master.network.subscribe(0x700 + node_id, lambda cob, data, ts: boot_ups.append((cob, bytes(data))))
-    with SimRig(channel=channel, node_ids=[1, 4]) as rig:
+    with SimRig(channel=channel, node_ids=[1, 4], config={"profile": "ideal"}) as rig:
         yield master, rig, boot_ups
     master.close()
 

@@ -10,7 +10,7 @@ from sim_bus import SimConfigError, rig_config
 
 
 def test_defaults_are_the_irb_340():
-    config = rig_config(None)
+    config = rig_config({"profile": "ideal"})
     assert config.node_ids == (1, 2, 3, 4)
     upper, middle = config.axes[1], config.axes[4]
     assert upper.inertia_kg_m2 == 0.22 and upper.gear == 33          # thesis 4.3
@@ -22,7 +22,7 @@ def test_defaults_are_the_irb_340():
 def test_sim_section_of_a_shared_rig_file(tmp_path):
     path = tmp_path / "rig.yaml"
     path.write_text("bus: {interface: virtual}\naxes: [{node_id: 1}]\n"
-                    "sim:\n  node_ids: [1, 2]\n  defaults: {coulomb_nm: 0.0}\n  axes:\n    2: {inertia_kg_m2: 0.5, gravity_nm: 1.2}\n")
+                    "sim:\n  profile: ideal\n  node_ids: [1, 2]\n  defaults: {coulomb_nm: 0.0}\n  axes:\n    2: {inertia_kg_m2: 0.5, gravity_nm: 1.2}\n")
     config = rig_config(path)
     assert config.node_ids == (1, 2)
     assert config.axes[1].coulomb_nm == 0.0 and config.axes[1].inertia_kg_m2 == 0.22

@@ -19,7 +19,7 @@ OPERATION_ENABLED = 0x27
 def rig_and_master():
     channel = unique_channel("faults")
     master = Master(channel)
-    with SimRig(channel=channel, node_ids=[1]) as rig:
+    with SimRig(channel=channel, node_ids=[1], config={"profile": "ideal"}) as rig:
         yield rig, master
     master.close()
 

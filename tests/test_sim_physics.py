@@ -47,7 +47,7 @@ def read_trace(master: Master, rig: SimRig, n_signals: int) -> np.ndarray:
 
 def test_constant_torque_gives_acceleration_g_tau_over_i():
     channel = unique_channel("accel")
-    with SimRig(channel=channel, node_ids=[1], config={"defaults": NO_FRICTION}) as rig:
+    with SimRig(channel=channel, node_ids=[1], config={"profile": "ideal", "defaults": NO_FRICTION}) as rig:
         master = Master(channel)
         try:
             start(master, mode=10)
@@ -69,7 +69,7 @@ def test_constant_torque_gives_acceleration_g_tau_over_i():
 
 def test_current_loop_step_response_is_eq_4_11_with_unit_dc_gain():
     channel = unique_channel("step")
-    with SimRig(channel=channel, node_ids=[1]) as rig:
+    with SimRig(channel=channel, node_ids=[1], config={"profile": "ideal"}) as rig:
         master = Master(channel)
         try:
             start(master, mode=10)
@@ -125,7 +125,7 @@ def test_gravity_pulls_as_configured_and_the_hold_torque_balances_it():
 
 def test_friction_is_the_configured_coulomb_map_plus_viscous():
     channel = unique_channel("friction")
-    with SimRig(channel=channel, node_ids=[1]) as rig:
+    with SimRig(channel=channel, node_ids=[1], config={"profile": "ideal"}) as rig:
         master = Master(channel)
         plant = rig.plant(1)
         try:

@@ -1,0 +1,101 @@
+"""The `session:` section of a rig file: how `axisrig session` identifies each axis.
+
+    session:
+      prbs: {samples: 20000, records: 3}          # any PrbsSettings field
+      oscillation: {frequencies_hz: [10, 7.5, 5]}  # any OscillationSettings field
+      friction: {start_rad: -0.1, end_rad: 0.1}    # any FrictionSettings field
+      check: {start_rad: 0.0, to_rad: 0.05}        # the move that compares the feedforwards
+      axes:
+        1: {pendulum: {mass_kg: 0.085, l_mass_m: 0.372}}   # a free swing (SwingSettings) for this axis
+
+Everything has a default (the thesis' experiments); a field that is not one,
+or a value its settings refuse, is a `SessionConfigError` naming it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from ident.errors import IdentError
+from ident.friction_session import FrictionSettings
+from ident.oscillation_session import OscillationSettings
+from ident.pendulum_session import SwingSettings
+from ident.prbs_session import PrbsSettings
+
+
+class SessionConfigError(IdentError):
+    """A bad `session:` section of a rig file."""
+
+
+@dataclass(frozen=True)
+class CheckMove:
+    """The move streamed without, with the default and with the identified feedforward."""
+
+    start_rad: float = 0.0        # where the axes are brought first (within the friction map)
+    to_rad: float = 0.05          # and back: thesis 4.6's step
+
+
+@dataclass(frozen=True)
+class SessionSettings:
+    prbs: PrbsSettings = field(default_factory=PrbsSettings)
+    oscillation: OscillationSettings = field(default_factory=OscillationSettings)
+    # both directions across -0.1..0.1 rad: the range the demo's moves stay in; a short run-up
+    # (the speed loop settles in ~20 ms) keeps the low-speed runs short
+    friction: FrictionSettings = field(default_factory=lambda: FrictionSettings(start_rad=-0.1, end_rad=0.1,
+                                                                                run_up_rad=0.02))
+    check: CheckMove = field(default_factory=CheckMove)
+    pendulum: dict = field(default_factory=dict)   # node id -> SwingSettings
+
+
+def _settings(kind, data, where: str, base=None):
+    """kind(**data), or `base` with data's fields changed; every key a field of kind."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SessionConfigError(f"{where} is {data!r}; it must be a mapping of {kind.__name__} fields")
+    names = {f.name for f in dataclasses.fields(kind)}
+    values = {}
+    for key, value in data.items():
+        if key not in names:
+            raise SessionConfigError(f"{where}.{key} is not a field; known: {', '.join(sorted(names))}")
+        if isinstance(value, bool) or not isinstance(value, (int, float, list)):
+            raise SessionConfigError(f"{where}.{key} is {value!r}; it must be a number (or a list of numbers)")
+        values[key] = tuple(float(v) for v in value) if isinstance(value, list) else value
+    try:
+        return dataclasses.replace(base, **values) if base is not None else kind(**values)
+    except TypeError as error:
+        raise SessionConfigError(f"{where}: {error}") from None
+
+
+def session_settings(data, node_ids) -> SessionSettings:
+    """The SessionSettings of a rig file's `session:` section (None: every default)."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SessionConfigError(f"session is {data!r}; it must be a mapping")
+    known = {"prbs", "oscillation", "friction", "check", "axes"}
+    for key in data:
+        if key not in known:
+            raise SessionConfigError(f"session.{key} is not a field; known: {', '.join(sorted(known))}")
+    axes = data.get("axes") or {}
+    if not isinstance(axes, dict):
+        raise SessionConfigError(f"session.axes is {axes!r}; it must map node ids to their experiments")
+    pendulum = {}
+    for node, entry in axes.items():
+        where = f"session.axes.{node}"
+        if node not in node_ids:
+            raise SessionConfigError(f"{where}: node {node} is not one of the rig's axes {list(node_ids)}")
+        if not isinstance(entry, dict) or set(entry) - {"pendulum"}:
+            raise SessionConfigError(f"{where} is {entry!r}; it may only hold pendulum: {{mass_kg, l_mass_m, ...}}")
+        if entry.get("pendulum") is not None:
+            pendulum[node] = _settings(SwingSettings, entry["pendulum"], f"{where}.pendulum")
+            pendulum[node].check()
+    defaults = SessionSettings()
+    settings = SessionSettings(
+        **{name: _settings(type(getattr(defaults, name)), data.get(name), f"session.{name}", getattr(defaults, name))
+           for name in ("prbs", "oscillation", "friction", "check")},
+        pendulum=pendulum,
+    )
+    settings.oscillation.check()
+    settings.friction.check()
+    return settings

@@ -1,0 +1,131 @@
+"""`axisrig session --sim`: one axis of the realistic simulated rig identified, interrupted, resumed and used.
+
+A reduced session (PRBS records of 1 s, one oscillation frequency, a 0.1 rad
+friction range) on the default simulated rig, whose truth differs from the
+drive's defaults (inertia +25 %, more friction, another current loop,
+coloured noise on torque and position). Must-shows 1, 2, 3 and 6 of issue 12.
+"""
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from axisrig.cli import main
+from drives.config import load_config
+from ident import session
+from ident.recording import read_recording
+from sim_bus import AxisPlant, rig_config
+
+RIG = """
+timeouts: {sdo_s: 5.0, state_change_s: 5.0, monitor_s: 10.0}
+axes:
+  - {node_id: 1, name: upper}
+sim:
+  node_ids: [1]
+session:
+  prbs: {samples: 10000}
+  oscillation: {frequencies_hz: [10]}
+  friction: {start_rad: -0.05, end_rad: 0.05}
+"""
+
+
+def test_the_default_simulated_rig_is_not_the_drive_defaults():
+    truth, nominal = rig_config(None).axes[1], AxisPlant()
+    assert truth.inertia_kg_m2 == pytest.approx(1.25 * nominal.inertia_kg_m2)
+    assert truth.current_pole_1_rad_s != nominal.current_pole_1_rad_s and truth.coulomb_nm > nominal.coulomb_nm
+    assert truth.torque_noise_nm > 0 and truth.position_noise_inc > 0
+    assert rig_config({"profile": "ideal"}).axes[1] == nominal
+
+
+@pytest.fixture(scope="module")
+def interrupted_then_resumed(tmp_path_factory):
+    """The session stopped by Ctrl-C in its friction step, then run again with the same --out."""
+    out = tmp_path_factory.mktemp("session")
+    rig = out / "rig-in.yaml"
+    rig.write_text(RIG)
+    args = ["session", "--sim", "--config", str(rig), "--out", str(out / "s"), "--json"]
+
+    def ctrl_c(*_):
+        raise KeyboardInterrupt
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setitem(session.STEP_RUNS, "friction", ctrl_c)
+        code = main(args)
+    interrupted = json.loads((out / "s" / "session.json").read_text())
+    report_then = (out / "s" / "report.md").read_text()
+    return code, interrupted, report_then, out / "s", args
+
+
+def test_an_interrupted_session_keeps_its_recordings_and_reports_what_was_done(interrupted_then_resumed):
+    code, interrupted, report, out, _ = interrupted_then_resumed
+    assert code == 130 and interrupted["status"] == "interrupted: KeyboardInterrupt"
+    assert interrupted["axes"]["1"]["steps"] == ["oscillation", "prbs"]
+    assert "interrupted" in report and "axis 1 prbs" in report
+    data, sidecar = read_recording(out / "axis1" / "prbs_3.csv")
+    assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 10000
+    assert interrupted["rig_file"] is None
+
+
+@pytest.fixture(scope="module")
+def resumed(interrupted_then_resumed):
+    *_, out, args = interrupted_then_resumed
+    stamp = (out / "axis1" / "prbs_1.csv").stat().st_mtime_ns
+    assert main(args) == 0
+    return json.loads((out / "session.json").read_text()), out, stamp
+
+
+def test_resuming_takes_only_what_is_missing(resumed):
+    result, out, stamp = resumed
+    assert result["status"] == "complete"
+    assert (out / "axis1" / "prbs_1.csv").stat().st_mtime_ns == stamp     # not taken again
+    report = (out / "report.md").read_text()
+    assert "Kept from an earlier run (not taken again): axis 1 prbs, axis 1 oscillation" in report
+    assert "Taken in this run: axis 1 friction" in report
+
+
+def test_the_session_finds_the_true_axis(resumed):
+    """Must-show 1: inertia within 2 %, current-loop poles within 3 %, friction map rms error
+    within 20 % of its amplitude, each with an uncertainty."""
+    axis = resumed[0]["axes"]["1"]
+    truth = axis["truth"]
+    assert abs(truth["inertia_error"]) <= 0.02 and axis["inertia_kg_m2"]["std"] > 0
+    assert np.max(np.abs(truth["pole_errors"])) <= 0.03
+    assert len(axis["current_loop"]["poles_std_rad_s"]) == 2
+    assert truth["friction_relative_error"] <= 0.20
+    assert len(axis["friction_map"]["speeds_rad_s"]) == 4
+
+
+def test_order_2_ls_is_flagged_by_the_cross_correlation_test_and_iv_passes(resumed):
+    """Must-show 3 (thesis 4.5) with the default noise of the simulated rig."""
+    models = {(m["method"], m["order"]): m for m in resumed[0]["axes"]["1"]["current_loop"]["models"]}
+    assert not models["ls", 2]["crosscorr_pass_99"]
+    assert models["iv", 2]["crosscorr_pass_99"]
+    assert resumed[0]["axes"]["1"]["current_loop"]["method"] == "iv"
+
+
+def test_identified_feedforward_halves_the_default_models_following_error(resumed):
+    """Must-show 2: the same move, peak following error identified <= 50 % of the default
+    model's and <= 10 % of no feedforward."""
+    check = resumed[0]["check"]
+    assert check["identified_over_default"] <= 0.5
+    assert check["identified_over_none"] <= 0.1
+    assert "friction map" in check["models"]["identified"]["1"] and "identified current loop" in \
+        check["models"]["identified"]["1"]
+    assert "Identified / default" in (resumed[1] / "report.md").read_text()
+
+
+def test_the_written_rig_file_is_the_input_with_the_axis_on_its_model(resumed):
+    result, out, _ = resumed
+    written = yaml.safe_load((out / "rig.yaml").read_text())
+    given = yaml.safe_load(RIG)
+    assert written["axes"] == [{"node_id": 1, "name": "upper", "model_file": "axis1.yaml"}]
+    assert {k: v for k, v in written.items() if k != "axes"} == {k: v for k, v in given.items() if k != "axes"}
+    axis = load_config(out / "rig.yaml").axis(1)
+    assert axis.model.inertia == result["axes"]["1"]["inertia_kg_m2"]["value"]
+
+
+def test_a_missing_rig_file_is_one_line_and_exit_2(capsys, tmp_path):
+    assert main(["session", "--sim", "--config", str(tmp_path / "no-such-rig.yaml"), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "no-such-rig.yaml" in err
