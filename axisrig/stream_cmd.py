@@ -3,6 +3,9 @@
 Prints the bus load first, a progress bar on long streams, then the result
 (`--json`: cycles, missed_cycles, late_cycles, underruns, max/rms following
 error, bus_load, duration_s, stopped_by, and more). Recordings go to `--out`.
+`--retarget-at S` changes the target S seconds into the move (`planner.retarget`):
+the new plan starts from the state at the sample where the setpoints the drives
+hold at S end, and the result gets "retarget" (from_sample, replan_ms).
 Exit code 1 when the stream was stopped (a fault, SIGINT), 2 for bad input.
 """
 from __future__ import annotations
@@ -12,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
 from drives.stream import FULL_TRACE, StreamOptions
@@ -40,6 +44,9 @@ def register(subparsers) -> None:
                         help="upload no drive trace after the move (long streams: the reports every 40 ms only)")
     parser.add_argument("--normal-priority", action="store_true",
                         help="real time without SCHED_FIFO, locked memory and the paused garbage collector")
+    parser.add_argument("--retarget-at", type=float, metavar="S",
+                        help="change the target S seconds into the move: give --to twice per axis, the target and "
+                             "then the new one; the new plan starts where the setpoints the drives hold at S end")
     parser.add_argument("--stop-sending-after", type=float, metavar="S",
                         help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
     add_rig_arguments(parser)
@@ -58,11 +65,54 @@ def _targets(args, config) -> dict[int, float | str]:
     if not args.to or len(args.to) != len(axes):
         raise TrajectoryError("--to", args.to, f"give one target angle per axis {axes}")
     for node, theta in zip(axes, args.to):
-        limits = config.axis(node).limits
-        if not limits.position_min <= theta <= limits.position_max:
-            raise TrajectoryError(f"--to (node {node})", theta, f"outside the position limits "
-                                  f"[{limits.position_min:g}, {limits.position_max:g}] rad of the axis")
+        _check_position(config, node, theta)
     return dict(zip(axes, args.to))
+
+
+def _check_position(config, node: int, theta: float) -> None:
+    limits = config.axis(node).limits
+    if not limits.position_min <= theta <= limits.position_max:
+        raise TrajectoryError(f"--to (node {node})", theta, f"outside the position limits "
+                              f"[{limits.position_min:g}, {limits.position_max:g}] rad of the axis")
+
+
+def _new_targets(args, config) -> dict[int, float]:
+    """{node: new target} of --retarget-at (each axis' second --to, taken out of args.to); {} without it."""
+    if args.retarget_at is None:
+        return {}
+    axes = args.axis or [config.node_ids[0]]
+    if args.trajectory or args.repeat_for:
+        raise TrajectoryError("--retarget-at", args.retarget_at,
+                              "retargets a planned move: give --to, not --trajectory or --repeat-for")
+    if not 0.0 <= args.retarget_at < float("inf"):
+        raise TrajectoryError("--retarget-at", args.retarget_at, "must be a time >= 0 s into the move")
+    if not args.to or len(args.to) != 2 * len(axes):
+        raise TrajectoryError("--to", args.to, f"with --retarget-at give two target angles per axis {axes}: "
+                              "the target, then the new one")
+    args.to, new = args.to[:len(axes)], args.to[len(axes):]
+    for node, theta in zip(axes, new):
+        _check_position(config, node, theta)
+    return dict(zip(axes, new))
+
+
+def _retargeted(rig, trajectories, new_targets, at_s, buffered_setpoints) -> dict:
+    """Each axis' trajectory spliced onto a plan to its new target (`planner.retarget`); what was done.
+
+    The plan starts at the sample where the drives' buffered setpoints end at at_s: those
+    are already sent when the new target comes. Returns the JSON summary's "retarget" object.
+    """
+    from planner import State
+    from planner.retarget import retarget
+
+    from_sample = int(round(at_s / DRIVE_CYCLE_S)) + buffered_setpoints
+    replan_ms = {}
+    for node, theta in new_targets.items():
+        axis = rig.config.axis(node)
+        began = time.perf_counter()
+        trajectories[node] = retarget(trajectories[node], from_sample, State(theta), axis.planner_limits, axis.model)
+        replan_ms[str(node)] = round((time.perf_counter() - began) * 1e3, 4)
+    return {"at_s": at_s, "from_sample": from_sample, "buffered_setpoints": buffered_setpoints,
+            "new_targets": {str(node): theta for node, theta in new_targets.items()}, "replan_ms": replan_ms}
 
 
 def _trajectories(rig, targets, repeat_for_s):
@@ -104,6 +154,7 @@ class _ProgressBar:
 @bus_errors
 def run(args) -> int:
     config = rig_config(args)
+    new_targets = _new_targets(args, config)
     targets = _targets(args, config)
     for node, target in targets.items():
         if isinstance(target, str):   # the whole file is checked before anything is sent
@@ -112,6 +163,8 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())
     with open_rig(args, config, realtime=args.realtime) as rig:
         trajectories = _trajectories(rig, targets, args.repeat_for)
+        replan = (_retargeted(rig, trajectories, new_targets, args.retarget_at, args.buffer or config.buffer_target_setpoints)
+                  if new_targets else None)
         duration_s = max(t.duration_s for t in trajectories.values())
         bar = _ProgressBar() if duration_s >= PROGRESS_MIN_S and sys.stderr.isatty() else None
         options = StreamOptions(feedforward=not args.no_feedforward, buffer_target_setpoints=args.buffer,
@@ -124,6 +177,8 @@ def run(args) -> int:
             if bar is not None:
                 bar.close()
     summary = result.summary()
+    if replan is not None:
+        summary["retarget"] = replan
     write_whole(str(out / "result.json"), lambda f: f.write(json.dumps(summary, indent=1) + "\n"))
     if args.plot:
         from drives.plot import plot_stream
@@ -131,6 +186,9 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
+        if replan is not None:
+            print(f"retarget at {replan['at_s']:g} s: replanned from sample {replan['from_sample']} to "
+                  f"{replan['new_targets']} in {replan['replan_ms']} ms")
         _print_summary(result, out)
     if result.stopped_by:
         print(f"axisrig: stream stopped by {result.stopped_by}; recordings in {out}", file=sys.stderr)
@@ -143,7 +201,10 @@ def _print_summary(result, out: Path) -> None:
     print(f"{s['cycles']} cycles ({s['duration_s']:.3f} s), missed {s['missed_cycles']}, late {s['late_cycles']}, "
           f"underruns {s['underruns']}, lost setpoints {s['lost_setpoints']}")
     print(f"following error: max {s['max_following_error_rad'] * 1e3:.4f} mrad, rms {s['rms_following_error_rad'] * 1e3:.4f} mrad")
-    print(f"final position error (increments): {s['final_position_error_increments']}")
+    print(f"final position error (increments): {s['final_position_error_increments']}; "
+          f"stopped: {s['stopped_by'] or 'no, the move ended'}")
+    for node, line in s.get("model", {}).items():
+        print(f"model, axis {node}: {line}")
     if result.jitter is not None:
         j = s["jitter_ms"]
         b = s["buffer"]
