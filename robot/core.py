@@ -47,6 +47,21 @@ FK_OK, FK_NO_INTERSECTION = 0, 1
 
 
 @njit(cache=True)
+def dot3(a, b):
+    """a . b of 3-vectors (no BLAS call: this runs in the plant's inner loop)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def matvec3(m, v):
+    """m v for a 3x3 matrix m."""
+    out = np.empty(3)
+    for r in range(3):
+        out[r] = m[r, 0] * v[0] + m[r, 1] * v[1] + m[r, 2] * v[2]
+    return out
+
+
+@njit(cache=True)
 def elbow(par, i, th):
     """Rows: E_i, dE_i/dtheta_i, d2E_i/dtheta_i^2 (m, m/rad, m/rad^2) of arm i at joint angle th."""
     psi = th + par[BETA]
@@ -113,12 +128,12 @@ def fk_point(par, theta, p):
         for k in range(3):
             c[i, k] = e[0, k] - r3 * DIRECTIONS[i, k]
     ex = c[1] - c[0]
-    dist = math.sqrt(ex @ ex)
+    dist = math.sqrt(dot3(ex, ex))
     ex = ex / dist
     t = c[2] - c[0]
-    a = ex @ t
+    a = dot3(ex, t)
     ey = t - a * ex
-    j = math.sqrt(ey @ ey)
+    j = math.sqrt(dot3(ey, ey))
     ey = ey / j
     ez = np.array([ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2], ex[0] * ey[1] - ex[1] * ey[0]])
     u = 0.5 * dist
@@ -163,7 +178,7 @@ def constraint(par, theta, p):
         elbows[i] = e
         for k in range(3):
             a[i, k] = p[k] + par[R3] * DIRECTIONS[i, k] - e[0, k]
-        b[i] = a[i] @ e[1]
+        b[i] = dot3(a[i], e[1])
     return a, b, elbows
 
 
@@ -207,23 +222,27 @@ def singularity(par, theta, p):
 def joint_rates(par, theta, p, v, acc):
     """theta' (rad/s) and theta'' (rad/s^2) of a plate velocity v (m/s) and acceleration acc (m/s^2)."""
     a, b, elbows = constraint(par, theta, p)
-    thd = (a @ v) / b
+    thd = matvec3(a, v) / b
     thdd = np.empty(3)
     for i in range(3):
         ld = v - elbows[i, 1] * thd[i]
-        thdd[i] = (a[i] @ acc - (a[i] @ elbows[i, 2]) * thd[i] * thd[i] + ld @ ld) / b[i]
+        thdd[i] = (dot3(a[i], acc) - dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] + dot3(ld, ld)) / b[i]
     return thd, thdd
 
 
 @njit(cache=True)
 def _add_point(m_mat, bias, grav, mass, jac, acc, g, weighed):
     """Add a point of mass `mass` with x'' = jac q'' + acc: M += m J^T J, bias += m J^T (acc - g)."""
-    m_mat[:3, :3] += mass * (jac.T @ jac)
-    bias[:3] += mass * (jac.T @ acc)
-    if weighed:                          # -g = (0, G, 0): J^T (-g) = G J[1]
-        lift = mass * g * jac[1]
-        bias[:3] += lift
-        grav[:3] += lift
+    for r in range(3):
+        bias[r] += mass * (jac[0, r] * acc[0] + jac[1, r] * acc[1] + jac[2, r] * acc[2])
+        if weighed:                      # -g = (0, G, 0): J^T (-g) = G J[1]
+            bias[r] += mass * g * jac[1, r]
+            grav[r] += mass * g * jac[1, r]
+        for c in range(r, 3):
+            term = mass * (jac[0, r] * jac[0, c] + jac[1, r] * jac[1, c] + jac[2, r] * jac[2, c])
+            m_mat[r, c] += term
+            if c != r:
+                m_mat[c, r] += term
 
 
 @njit(cache=True)
@@ -248,12 +267,12 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
     a, b, elbows = constraint(par, theta, p)
     a_inv = inverse3(a)
     jp = a_inv * b
-    pd = jp @ thd
+    pd = matvec3(jp, thd)
     c = np.empty(3)
     for i in range(3):
         ld = pd - elbows[i, 1] * thd[i]
-        c[i] = (a[i] @ elbows[i, 2]) * thd[i] * thd[i] - ld @ ld
-    ap = a_inv @ c
+        c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - dot3(ld, ld)
+    ap = matvec3(a_inv, c)
     _add_point(m_mat, bias, grav, par[PL_M], jp, ap, g, True)
     frac = par[LA_C]
     rod_rotation = par[LA_I] / (par[R2] * par[R2])
@@ -270,13 +289,18 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
     # telescopic middle axis along n = (p - U) / l_m
     dvec = p.copy()
     dvec[1] -= par[TOP_Y]
-    length = math.sqrt(dvec @ dvec)
+    length = math.sqrt(dot3(dvec, dvec))
     n = dvec / length
-    proj = (np.eye(3) - np.outer(n, n)) / length
-    jn = proj @ jp
-    ld = n @ pd
+    proj = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            proj[r, c] = ((1.0 if r == c else 0.0) - n[r] * n[c]) / length
+    jn = np.empty((3, 3))
+    for c in range(3):
+        jn[:, c] = matvec3(proj, jp[:, c])
+    ld = dot3(n, pd)
     nd = (pd - ld * n) / length
-    an = proj @ ap - ((nd @ pd) * n + 2.0 * ld * nd) / length
+    an = matvec3(proj, ap) - (dot3(nd, pd) * n + 2.0 * ld * nd) / length
     _add_point(m_mat, bias, grav, par[MT_M], par[MT_L] * jn, par[MT_L] * an, g, True)
     _add_point(m_mat, bias, grav, par[MB_M], jp - par[MB_L] * jn, ap - par[MB_L] * an, g, True)
     _add_point(m_mat, bias, grav, par[MT_I] + par[MB_I], jn, an, g, False)

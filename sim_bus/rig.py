@@ -68,7 +68,8 @@ class SimRig:
         self._calls: deque = deque()
         self._rng = np.random.default_rng(self.config.seed)
         plants = [self.config.axes[n] for n in self.config.node_ids]
-        self.bank = pl.PlantBank(plants)
+        robot = self.config.robot        # a rig file's sim: robot: the four axes move as one robot
+        self.bank = pl.PlantBank(plants, robot.params if robot is not None else None)
         self.drives: dict[int, SimDrive] = {}
         self._routes: dict[int, list] = {}
         self._stall_until = 0.0
