@@ -23,12 +23,70 @@ def _numbers(items: list[str]) -> list[float]:
     return values
 
 
-def _print(result: dict, as_json: bool) -> None:
+def _print(result: dict, as_json: bool, lines=None) -> None:
+    """--json: the whole result; else `lines(result)` (a short summary), or key: value for a flat result."""
     if as_json:
         print(json.dumps(result, indent=2))
         return
+    if lines is not None:
+        print("\n".join(lines(result)))
+        return
     for key, value in result.items():
         print(f"{key}: {value}")
+
+
+def _roots(values) -> str:
+    return ", ".join(f"{v:.5g}" if isinstance(v, float) else f"{v[0]:.4g}{v[1]:+.4g}j" for v in values) or "none"
+
+
+def _continuous_lines(c: dict) -> list[str]:
+    if "error" in c:
+        return [f"  no continuous model: {c['error']}"]
+    return [f"  G(s): poles {_roots(c['poles'])} rad/s, zeros {_roots(c['zeros'])}, gain {c['gain']:.5g}"]
+
+
+def _tests(t: dict) -> str:
+    word = lambda ok: "pass" if ok else "FAIL"  # noqa: E731
+    return (f"fit {t['fit_percent']:.1f} %, autocorr 95/99 % {word(t['autocorr_pass_95'])}/{word(t['autocorr_pass_99'])}, "
+            f"crosscorr 95/99 % {word(t['crosscorr_pass_95'])}/{word(t['crosscorr_pass_99'])}")
+
+
+def _fit_lines(r: dict) -> list[str]:
+    return [f"{r['method'].upper()} order {r['order']}: a = {_roots(r['a'])}, b = {_roots(r['b'])}, DC gain {r['dc_gain']:.5g}",
+            *_continuous_lines(r["continuous"]), f"  {_tests(r['tests'])} (on {r['validated_on']})"]
+
+
+def _d2c_lines(c: dict) -> list[str]:
+    return [f"num(s) = {_roots(c['num'])}", f"den(s) = {_roots(c['den'])}", *_continuous_lines(c)]
+
+
+def _prbs_lines(r: dict) -> list[str]:
+    lines = [f"{'model':>7} {'poles (rad/s)':<48} {'fit %':>6}  residual tests (99 %)"]
+    for m in r["models"]:
+        poles = _roots(m["continuous"]["poles"][:3]) + (" ..." if len(m["continuous"].get("poles", [])) > 3 else "") \
+            if "poles" in m["continuous"] else "no continuous model"
+        t = m["tests"]
+        lines.append(f"{m['method'].upper():>4} {m['order']:<2} {poles:<48} {t['fit_percent']:>6.1f}  "
+                     f"auto {'pass' if t['autocorr_pass_99'] else 'FAIL'}, cross {'pass' if t['crosscorr_pass_99'] else 'FAIL'}")
+    chosen = next(m for m in r["models"] if (m["method"], m["order"]) == (r["chosen"]["method"], r["chosen"]["order"]))
+    lines += [f"chosen: {chosen['method'].upper()} order {chosen['order']} (lowest-order IV passing cross-correlation)",
+              *_continuous_lines(chosen["continuous"]), f"model file: {r['model_file']}"]
+    return lines
+
+
+def _oscillation_lines(r: dict) -> list[str]:
+    lines = [f"{'omega rad/s':>12} {'A rad':>9} {'E[I] kg m^2':>12} {'std I':>9} {'samples':>8}"]
+    lines += [f"{row['omega_rad_s']:>12.4g} {row['A_rad']:>9.4g} {row['E_I']:>12.5g} {row['V_I'] ** 0.5:>9.2g} "
+              f"{row['samples']:>8d}" for row in r["table"]]
+    return lines + [f"inertia {r['inertia_kg_m2']:.5g} kg m^2 (lowest variance, omega {r['chosen_omega_rad_s']:.4g} rad/s)",
+                    f"model file: {r['model_file']}"]
+
+
+def _friction_lines(r: dict) -> list[str]:
+    lines = [f"feedback torque rms, {name}: {value * 1e3:.2f} mNm" for name, value in r["feedback_rms_nm"].items()]
+    return lines + [f"low-speed feedforward reduces it by {100 * r['reduction_low']:.0f} % (low speed), "
+                    f"{100 * r['reduction_high']:.0f} % (high speed)",
+                    f"feedforward table: {len(r['feedforward_table']['theta_rad'])} bins; model file: {r['model_file']}"]
 
 
 def run_fit(args) -> int:
@@ -41,7 +99,7 @@ def run_fit(args) -> int:
         raise UserError(f"ident fit: --columns is {args.columns!r}; give two names, input,output")
     result = fit_files(args.input, args.h, args.method, args.order, args.instruments, args.validate,
                        args.torque_constant, args.instrument_order, columns, args.align)
-    _print(result, args.json)
+    _print(result, args.json, _fit_lines)
     return 0
 
 
@@ -50,7 +108,7 @@ def run_d2c(args) -> int:
     from ident.report import continuous_dict
 
     model = d2c_zoh(_numbers(args.num), _numbers(args.den), args.h, scale=args.torque_constant)
-    _print(continuous_dict(model), args.json)
+    _print(continuous_dict(model), args.json, _d2c_lines)
     return 0
 
 
@@ -125,19 +183,22 @@ def _experiment_axis(args):
         yield DriveAxis(rig, args.axis)
 
 
-def _run_experiment(args, experiment, settings) -> int:
+def _run_experiment(args, experiment, settings, lines) -> int:
     from pathlib import Path
+
+    from ident.experiment_axis import no_progress
 
     out = Path(args.out)
     model_path = out / f"axis{args.axis}.yaml"
-    bar = _ProgressBar()
+    bar = _ProgressBar() if sys.stderr.isatty() else None   # progress on a terminal only
     with _experiment_axis(args) as axis:
         try:
-            report = experiment(axis, settings, out, model_path, bar)
+            report = experiment(axis, settings, out, model_path, bar or no_progress)
         finally:
-            bar.close()
+            if bar is not None:
+                bar.close()
     report["model_file"] = str(model_path)
-    _print(report, args.json)
+    _print(report, args.json, lines)
     return 0
 
 
@@ -148,7 +209,7 @@ def run_prbs(args) -> int:
     settings = PrbsSettings(amplitude_nm=args.amplitude, hold_samples=args.hold, samples=args.samples,
                             records=args.records, seed=args.seed, k_nm_per_rad=args.k,
                             damping_nm_s_per_rad=args.damping)
-    return _run_experiment(args, prbs_experiment, settings)
+    return _run_experiment(args, prbs_experiment, settings, _prbs_lines)
 
 
 def run_oscillation(args) -> int:
@@ -157,7 +218,7 @@ def run_oscillation(args) -> int:
 
     settings = OscillationSettings(amplitude_rad=args.amplitude, frequencies_hz=tuple(args.frequencies),
                                    periods=args.periods)
-    return _run_experiment(args, oscillation_experiment, settings)
+    return _run_experiment(args, oscillation_experiment, settings, _oscillation_lines)
 
 
 def run_friction(args) -> int:
@@ -166,7 +227,7 @@ def run_friction(args) -> int:
 
     settings = FrictionSettings(start_rad=args.start, end_rad=args.end, low_speed_rad_s=args.low_speed,
                                 high_speed_rad_s=args.high_speed)
-    return _run_experiment(args, friction_experiment, settings)
+    return _run_experiment(args, friction_experiment, settings, _friction_lines)
 
 
 def _run_free_swing(args) -> int:

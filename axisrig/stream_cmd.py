@@ -18,7 +18,7 @@ from pathlib import Path
 from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
-from drives.stream import FULL_TRACE, StreamOptions
+from drives.stream import FULL_TRACE, MIN_BUFFER_SETPOINTS, StreamOptions
 from drives.trajectory_file import join, read_trajectory_csv
 
 from axisrig.drives_cmd import add_rig_arguments, bus_errors, open_rig, rig_config
@@ -56,6 +56,8 @@ def register(subparsers) -> None:
 def _targets(args, config) -> dict[int, float | str]:
     """{node: target angle} or {node: csv path}, checked against the config before the bus is touched."""
     axes = args.axis or [config.node_ids[0]]
+    if args.buffer is not None and args.buffer < MIN_BUFFER_SETPOINTS:
+        raise TrajectoryError("--buffer", args.buffer, f"must be >= {MIN_BUFFER_SETPOINTS} setpoints (two frames)")
     if args.trajectory:
         if args.to:
             raise TrajectoryError("--to", args.to, "give --to or --trajectory, not both")

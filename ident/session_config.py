@@ -37,12 +37,16 @@ class CheckMove:
 
 @dataclass(frozen=True)
 class SessionSettings:
-    prbs: PrbsSettings = field(default_factory=PrbsSettings)
-    oscillation: OscillationSettings = field(default_factory=OscillationSettings)
-    # both directions across -0.1..0.1 rad: the range the demo's moves stay in; a short run-up
-    # (the speed loop settles in ~20 ms) keeps the low-speed runs short
-    friction: FrictionSettings = field(default_factory=lambda: FrictionSettings(start_rad=-0.1, end_rad=0.1,
-                                                                                run_up_rad=0.02))
+    """The thesis' experiments, shortened where the simulated rig shows it costs no accuracy
+    (1 s PRBS records, 6 periods per frequency, twice the thesis' low friction speed), so four
+    axes take well under two minutes of rig time; a rig file's `session:` section may lengthen them."""
+
+    prbs: PrbsSettings = field(default_factory=lambda: PrbsSettings(samples=10000))
+    oscillation: OscillationSettings = field(default_factory=lambda: OscillationSettings(periods=6))
+    # both directions across -0.1..0.1 rad (the range the demo's moves stay in); a short run-up
+    # (the loops settle in ~0.1 s, friction_session.RUN_UP_SETTLE_S) keeps the low-speed runs short
+    friction: FrictionSettings = field(default_factory=lambda: FrictionSettings(
+        start_rad=-0.1, end_rad=0.1, run_up_rad=0.02, low_speed_rad_s=2 * FrictionSettings.low_speed_rad_s))
     check: CheckMove = field(default_factory=CheckMove)
     pendulum: dict = field(default_factory=dict)   # node id -> SwingSettings
 

@@ -129,3 +129,23 @@ def test_a_missing_rig_file_is_one_line_and_exit_2(capsys, tmp_path):
     assert main(["session", "--sim", "--config", str(tmp_path / "no-such-rig.yaml"), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "no-such-rig.yaml" in err
+
+
+def test_the_session_summary_fits_one_screen_for_four_axes(resumed):
+    """Must-show 5: a few lines per axis (4 axes and the check move well under 40)."""
+    from axisrig.session_cmd import summary_lines
+
+    result = resumed[0]
+    lines = summary_lines(result)
+    per_axis = sum(1 for line in lines if line.startswith("axis ") or line.startswith("  "))
+    assert 4 * per_axis + (len(lines) - per_axis) <= 40
+    assert any("FAIL" in line and "LS2" in line for line in lines)
+
+
+def test_ident_prbs_prints_a_table_not_the_report(capsys, tmp_path):
+    """Must-show 5: `axisrig ident prbs` prints one line per model and the chosen one (it printed screens)."""
+    assert main(["ident", "prbs", "--sim", "--out", str(tmp_path), "--samples", "4000"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert 8 < len(out) <= 40
+    assert out[-3].startswith("chosen: IV order")
+    assert json.loads((tmp_path / "prbs_report.json").read_text())["models"]
