@@ -34,7 +34,8 @@ def test_power_balance_on_random_smooth_plate_trajectories(robot, seed):
     tool rotation of 0.5 sin 3t; tau from plate_inverse_dynamics, E from `energy`
     (bodies' velocities and heights), dE/dt by the 5-point central difference at
     0.5 ms (its error ~ h^4 E^(5) / 30, about 1e-9 of the power here). Measured:
-    peak power about 75 W, largest difference about 1.4e-7 W (2e-9 of the peak).
+    peak power 21, 28, 16 W (seeds 1-3), largest difference 1e-8, 5e-8, 5e-9 W
+    (at most 1.7e-9 of the peak).
     """
     t = np.linspace(0.0, 1.0, 2001)
     h = t[1] - t[0]

@@ -43,8 +43,8 @@ def run(bank, cycles: int) -> np.ndarray:
 def test_free_fall_follows_the_models_forward_dynamics_and_keeps_its_energy(flexpicker):
     """Must-show 4: drives off, brakes released, no friction, 1 s (2500 cycles of 4 RK4 steps of 0.1 ms).
     The joints follow q'' = M^-1 (-bias) of robot.forward_dynamics (solve_ivp, rtol 1e-11) within 1e-7 rad,
-    and E = T + V (robot.energy) stays within 1e-6 of the largest kinetic energy (about 0.26 J; measured
-    drift about 1e-13 relative)."""
+    and E = T + V (robot.energy) stays within 1e-6 of the largest kinetic energy (0.234 J; measured drift
+    2.5e-14 J, 1e-13 of it). The arms swing through 0.54, 0.27 and 0.29 rad."""
     bank = drives_off_bank(flexpicker, START_RAD, **FREE)
     states = run(bank, 2500)
     t = np.arange(2501) * pl.CYCLE_S
