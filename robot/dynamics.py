@@ -16,7 +16,8 @@ from robot.kinematics import ik
 from robot.model import Robot
 
 
-def _samples(values, n: int | None = None) -> tuple[np.ndarray, bool]:
+def joint_samples(values, n: int | None = None) -> tuple[np.ndarray, bool]:
+    """(n, 4) contiguous joint values (3 columns get phi = 0) and whether one sample (1-D) was given."""
     array = np.asarray(values, dtype=float)
     single = array.ndim == 1
     array = np.atleast_2d(array)
@@ -30,8 +31,8 @@ def _samples(values, n: int | None = None) -> tuple[np.ndarray, bool]:
 
 
 def _terms(robot: Robot, q, qd=None):
-    q, single = _samples(q)
-    qd = np.zeros_like(q) if qd is None else _samples(qd, q.shape[0])[0]
+    q, single = joint_samples(q)
+    qd = np.zeros_like(q) if qd is None else joint_samples(qd, q.shape[0])[0]
     m_mat, bias, grav = core.mass_bias_many(robot.params, q, qd)
     failed = np.flatnonzero(np.isnan(bias[:, 0]))
     if failed.size:
@@ -64,14 +65,14 @@ def gravity_torque(robot: Robot, q) -> np.ndarray:
 def inverse_dynamics(robot: Robot, q, qd, qdd) -> np.ndarray:
     """Arm-side joint torques (N m) of joint positions, velocities and accelerations."""
     m_mat, bias, _, single = _terms(robot, q, qd)
-    qdd = _samples(qdd, m_mat.shape[0])[0]
+    qdd = joint_samples(qdd, m_mat.shape[0])[0]
     return _shaped(np.einsum("nij,nj->ni", m_mat, qdd) + bias, single)
 
 
 def forward_dynamics(robot: Robot, q, qd, tau_arm) -> np.ndarray:
     """Joint accelerations (rad/s^2) of arm-side torques: q'' = M^-1 (tau - bias)."""
     m_mat, bias, _, single = _terms(robot, q, qd)
-    tau = _samples(tau_arm, m_mat.shape[0])[0]
+    tau = joint_samples(tau_arm, m_mat.shape[0])[0]
     return _shaped(np.linalg.solve(m_mat, (tau - bias)[..., None])[..., 0], single)
 
 

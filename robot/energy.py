@@ -11,14 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from robot import core
-from robot.dynamics import _samples
+from robot.dynamics import joint_samples
 from robot.model import Robot
 
 
 def energy(robot: Robot, q, qd) -> np.ndarray | float:
     """E = T + V (J) at joint positions q (rad) and velocities qd (rad/s), (4,) or (n, 4); V = 0 at y = 0."""
-    q, single = _samples(q)
-    qd = _samples(qd, q.shape[0])[0]
+    q, single = joint_samples(q)
+    qd = joint_samples(qd, q.shape[0])[0]
     g = robot.gravity_m_s2
     geo, ua, la, mid = robot.geometry, robot.upper_arm, robot.lower_arm, robot.middle_axis
     theta, thd = np.ascontiguousarray(q[:, :3]), qd[:, :3]
