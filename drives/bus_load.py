@@ -78,7 +78,8 @@ def stream_load(
     cycles; one SYNC per `sync_period_s`; from every drive on the bus (`drives`,
     default `axes`) `monitor_frames_per_axis` 8-byte TPDOs every
     `monitor_every_syncs` SYNCs and a 1-byte heartbeat every `heartbeat_period_s`
-    (s), and the host's heartbeat.
+    (s), and the host's heartbeat; per streamed axis one 8-byte anchor (RPDO4)
+    every `monitor_every_syncs` SYNCs.
     """
     setpoint_period_s = setpoints_per_frame * drive_cycle_s
     drives = axes if drives is None else drives
@@ -87,6 +88,7 @@ def stream_load(
         TrafficClass("SYNC", 1, 0, sync_period_s),
         TrafficClass("monitoring", drives * monitor_frames_per_axis, 8, sync_period_s * monitor_every_syncs),
         TrafficClass("heartbeats", drives + 1, 1, heartbeat_period_s),
+        TrafficClass("anchors", axes, 8, sync_period_s * monitor_every_syncs),
     )
     return BusLoad(bitrate=bitrate, traffic=traffic)
 

@@ -50,7 +50,11 @@ EMCY_TEXT = {
     0x8311: "over-torque",
     0x7305: "encoder fault",
     0x8140: "bus-off",
+    0x8612: "setpoint refused: beyond the drive's reference limits",
+    0x8120: "CAN error-passive",
 }
+# EMCYs that warn and do not stop the drive (CiA 301: the node goes on).
+WARNING_CODES = frozenset({0x8120})
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ class PdoEntry:
 RPDO1_SETPOINTS = (0x1400, 0x1600, 0x200, 255, (PdoEntry(0x2210, 1, 16), PdoEntry(0x2210, 2, 16),
                                                PdoEntry(0x2210, 3, 16), PdoEntry(0x2210, 4, 16)))
 RPDO3_STREAM_START = (0x1402, 0x1602, 0x400, 0, (PdoEntry(0x2200, 3, 8),))
+RPDO4_ANCHOR = (0x1403, 0x1603, 0x500, 255, (PdoEntry(0x2200, 7, 32), PdoEntry(0x2200, 8, 32)))
 TPDO1_FLOW = (0x1800, 0x1A00, 0x180, 50, (PdoEntry(0x6041, 0, 16), PdoEntry(0x6064, 0, 32), PdoEntry(0x2200, 2, 16)))
 TPDO2_ACTUALS = (0x1801, 0x1A01, 0x280, 50, (PdoEntry(0x606C, 0, 32), PdoEntry(0x6077, 0, 16), PdoEntry(0x2201, 0, 16)))
 
@@ -103,6 +108,9 @@ class Drive:
         self._emergencies: list[Emergency] = []
         self._lock = threading.Lock()
         self.node.emcy.add_callback(self._on_emcy)
+        self.heartbeats = 0          # heartbeats and boot-up messages received
+        self.boot_ups = 0            # boot-up messages: the drive reset itself (or was reset)
+        self.node.nmt.add_heartbeat_callback(self._on_heartbeat)
 
     # --- SDO, by name --------------------------------------------------------------------
 
@@ -158,6 +166,11 @@ class Drive:
     def nmt(self, state: str) -> None:
         """Send an NMT command: 'PRE-OPERATIONAL', 'OPERATIONAL', 'STOPPED', 'RESET', ..."""
         self.node.nmt.state = state
+
+    def _on_heartbeat(self, state: int) -> None:
+        self.heartbeats += 1
+        if state == 0:
+            self.boot_ups += 1
 
     def seconds_since_heartbeat(self) -> float | None:
         """Host time (s) since the last heartbeat, None if none came yet."""
@@ -231,9 +244,14 @@ class Drive:
             self._emergencies.append(Emergency(self.node_id, error.code, error.register, time.time()))
 
     def emergencies(self) -> list[Emergency]:
-        """EMCYs received since the last fault reset."""
+        """EMCYs received since the last fault reset, warnings (WARNING_CODES) left out."""
         with self._lock:
-            return list(self._emergencies)
+            return [e for e in self._emergencies if e.code not in WARNING_CODES]
+
+    def warnings(self) -> list[Emergency]:
+        """Warning EMCYs (WARNING_CODES) received since the last fault reset."""
+        with self._lock:
+            return [e for e in self._emergencies if e.code in WARNING_CODES]
 
     def check_no_fault(self) -> None:
         """`DriveFault` if the drive is in fault or sent an EMCY since its last fault reset."""

@@ -18,7 +18,7 @@ import canopen
 from drives import cia402
 from drives.bus_load import BusLoad, stream_load
 from drives.config import DRIVE_CYCLE_S, RigConfig
-from drives.drive import RPDO1_SETPOINTS, RPDO3_STREAM_START, TPDO1_FLOW, TPDO2_ACTUALS, Drive
+from drives.drive import RPDO1_SETPOINTS, RPDO3_STREAM_START, RPDO4_ANCHOR, TPDO1_FLOW, TPDO2_ACTUALS, Drive
 from drives.errors import ConfigError, DrivesError
 from drives.scaling import Scaling
 from drives.sync_clock import LockstepSync, RealtimeSync
@@ -102,7 +102,7 @@ class Rig:
         for drive in self.drives.values():
             if drive.state() == cia402.State.OPERATION_ENABLED:
                 drive.disable()   # PDO mapping and the cycle period are changed at rest
-            for pdo in (RPDO1_SETPOINTS, RPDO3_STREAM_START):
+            for pdo in (RPDO1_SETPOINTS, RPDO3_STREAM_START, RPDO4_ANCHOR):
                 drive.configure_pdo(pdo)
             for pdo in (TPDO1_FLOW, TPDO2_ACTUALS):
                 drive.configure_pdo(pdo, transmission_type=self.config.monitor_every_syncs)

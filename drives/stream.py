@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import signal
+import struct
 import sys
 import threading
 import time
@@ -31,6 +32,7 @@ from drives import cia402
 from drives.bus_load import check_bus_load
 from drives.config import DRIVE_CYCLE_S
 from drives.drive import EMCY_TEXT
+from drives.events import EventLog
 from drives.errors import DrivesError, NodeNotResponding, TrajectoryError
 from drives.feedforward import DRIVE_DEFAULTS, applied, axis_feedforward, model_used
 from drives.flow import FlowControl
@@ -47,6 +49,13 @@ TRACE_SIGNALS = {1: "position_rad", 2: "velocity_rad_s", 3: "torque_reference_nm
                  5: "current_a", 6: "position_demand_rad", 7: "following_error_rad", 8: "torque_offset_nm"}
 FULL_TRACE = (1, 2, 6, 7, 3, 4, 8)
 STOP_SETTLE_S = 0.2
+MIN_BUFFER_SETPOINTS = 2 * SETPOINTS_PER_FRAME   # less and the drives run dry between two top-ups
+FINAL_ANCHOR_TRIES = 3            # the last anchor is sent again if a drive's target is not the planned end
+ON_TARGET_INCREMENTS = 1          # in-position window at the end of every stream
+ON_TARGET_READINGS = 8            # its mean over this many readings of 0x6064 (the encoder's noise averaged)
+ON_TARGET_POLL_S = 0.01           # drive time between two readings
+ON_TARGET_TIMEOUT_S = 2.0         # drive time the axes get to settle into the window
+HEARTBEAT_PERIODS = 3             # a drive silent for this many of its heartbeat periods is lost
 
 
 def _stderr(line: str) -> None:
@@ -86,6 +95,9 @@ class AxisOutcome:
     rms_following_error_rad: float
     trace_time_s: np.ndarray | None = None
     trace: dict[str, np.ndarray] = field(default_factory=dict)
+    healed_setpoints: int = 0       # setpoints the drive put in for lost frames on the host's anchors
+    repeated_setpoints: int = 0     # setpoints of repeated frames the drive took out again
+    on_target: bool = False         # ended within ON_TARGET_INCREMENTS of the planned end
 
 
 @dataclass
@@ -112,6 +124,8 @@ class StreamResult:
     reports: list[Report]
     models: dict[int, str] = field(default_factory=dict)   # per axis: the model its feedforward came from
     host: HostMeasures | None = None   # what the host got for the stream (real-time priority, locked memory, gc)
+    healed_setpoints: int = 0       # lost or repeated setpoints the drives made good on the anchors
+    warnings: list[str] = field(default_factory=list)     # warning EMCYs (error-passive), the stream went on
 
     @property
     def buffer_depth_needed(self) -> int:
@@ -130,6 +144,9 @@ class StreamResult:
             "duration_s": self.duration_s,
             "stopped_by": self.stopped_by,
             "lost_setpoints": self.lost_setpoints,
+            "healed_setpoints": self.healed_setpoints,
+            "on_target": all(a.on_target for a in self.axes.values()),
+            "warnings": self.warnings,
             "realtime": self.realtime,
             "lowest_buffer_level": self.min_buffer_level,   # the margin: setpoints left at the worst moment
             "buffer": {"target_setpoints": self.buffer_target_setpoints, "min_level_setpoints": self.min_buffer_level,
@@ -169,20 +186,22 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
     models = {node: model_used(config.axis(node), feedforwards[node], drive_leads[node]) if options.feedforward
               else "no torque feedforward" for node in plans}
 
-    def setpoints_from_here() -> dict[int, AxisSetpoints]:
+    def setpoints_from(index: int) -> dict[int, AxisSetpoints]:
         return {node: axis_setpoints(node, config.axis(node).name, trajectory, rig.scalings[node],
-                                     int(rig.drive(node).read_at(0x6064)), cycles, options.feedforward, leads[node])
+                                     int(rig.drive(node).read_at(index)), cycles, options.feedforward, leads[node])
                 for node, trajectory in plans.items()}
 
-    setpoints_from_here()   # refuses a trajectory that does not start at the axis before enabling it
+    setpoints_from(0x6064)   # refuses a trajectory that does not start at the axis before enabling it
+    target, capacity = _buffer_target(rig, list(plans), options)
     for drive in rig.drives.values():
         drive.check_no_fault()
     for node in plans:
         drive = rig.drive(node)
         drive.enable()
         drive.write_at(0x2200, 3, STREAM_IDLE)
-    setpoints = setpoints_from_here()
-    streamer = _Streamer(rig, setpoints, cycles, options)
+    # from the drive's own target (0x607A = 0x6064 on enabling): the anchors count in its frame exactly
+    setpoints = setpoints_from(0x607A)
+    streamer = _Streamer(rig, setpoints, cycles, options, target, capacity)
     result = streamer.run(load)
     result.models = models
     return result
@@ -193,6 +212,20 @@ def _torque_lead_s(options: StreamOptions, feedforward, drive_lead_s: float) -> 
     if options.torque_lead_s is not None:
         return options.torque_lead_s
     return drive_lead_s if feedforward.torque_lead_s is None else feedforward.torque_lead_s
+
+
+def _buffer_target(rig, nodes: list[int], options: StreamOptions) -> tuple[int, int]:
+    """(target depth, capacity) of the drives' buffers in setpoints; a target they cannot keep is refused."""
+    capacity = min(int(rig.drive(n).read_at(0x2200, 1)) for n in nodes)
+    target = options.buffer_target_setpoints
+    if target is None:
+        target = min(rig.config.buffer_target_setpoints, capacity - 2 * SETPOINTS_PER_FRAME)
+    high = capacity - 2 * SETPOINTS_PER_FRAME
+    if not MIN_BUFFER_SETPOINTS <= target <= high:
+        raise TrajectoryError("buffer_target_setpoints", target,
+                              f"must be within {MIN_BUFFER_SETPOINTS}..{high} setpoints (two frames up to the "
+                              f"drives' capacity {capacity} less two frames)")
+    return target, capacity
 
 
 def _by_node(rig, trajectories) -> dict:
@@ -215,7 +248,8 @@ def _by_node(rig, trajectories) -> dict:
 class _Streamer:
     """One stream's state: what was sent, what was consumed, why it stopped."""
 
-    def __init__(self, rig, setpoints: dict[int, AxisSetpoints], cycles: int, options: StreamOptions):
+    def __init__(self, rig, setpoints: dict[int, AxisSetpoints], cycles: int, options: StreamOptions,
+                 target: int, capacity: int):
         self.rig = rig
         self.config = rig.config
         self.setpoints = setpoints
@@ -223,9 +257,9 @@ class _Streamer:
         self.cycles = cycles
         self.options = options
         self.frames = {node: sp.frames() for node, sp in setpoints.items()}
-        capacity = min(int(rig.drive(n).read_at(0x2200, 1)) for n in self.nodes)
-        target = options.buffer_target_setpoints or self.config.buffer_target_setpoints
-        self.target = min(target, capacity - 2 * SETPOINTS_PER_FRAME)
+        self.target = target
+        self.anchored_frames = 0        # frames sent when the last anchors went out
+        self.warnings: list[str] = []
         self.settle_cycles = int(round(options.settle_s / DRIVE_CYCLE_S))
         self.flow = FlowControl(self.target, capacity, cycles // SETPOINTS_PER_FRAME, DRIVE_CYCLE_S)
         self.consumed = 0
@@ -241,6 +275,9 @@ class _Streamer:
         record = self.options.record_dir / "monitor.csv" if self.options.record_dir else None
         self.monitor = Monitor(rig.network, self.nodes, rig.scalings, self.config.monitor_every_syncs,
                                self.config.sync_period_s, record)
+        self.events = EventLog(self.options.record_dir / "events.csv" if self.options.record_dir else None)
+        self._save_commanded()
+        self._watch_nodes()
         old_handler = self._install_sigint()
         self.host = RealtimeHost(self.options.realtime_host and sync.realtime, self.options.log)
         self.host.start()
@@ -249,10 +286,13 @@ class _Streamer:
                 self._prefill_and_start()
                 self._loop()
                 self.timing = self.rig.sync.end_measure()
+                if self.stopped_by is None:
+                    self._drain()
                 self._read_counters()
                 self._name_setpoint_loss()
                 if self.stopped_by is None:
                     self._end()
+                    self._check_on_target()
             except KeyboardInterrupt:
                 self.stopped_by = "SIGINT"
             except DrivesError as error:
@@ -260,22 +300,28 @@ class _Streamer:
                 self._stop_all()
                 raise
             if self.stopped_by is not None:
+                self.events.add(self._drive_time_s(), 0, f"stopped by {self.stopped_by}")
                 self._stop_all()
         finally:
             self.host.stop()
             self._restore_sigint(old_handler)
             self.monitor.close()
-        return self._result(load)
+        try:
+            return self._result(load)
+        finally:
+            self.events.close()
+
+    def _drive_time_s(self) -> float:
+        return self.consumed * DRIVE_CYCLE_S
 
     def _prefill_and_start(self) -> None:
         """Prefill, then RPDO3 'run' to every axis before one and the same SYNC (PROTOCOL.md)."""
-        sync, network = self.rig.sync, self.rig.network
+        sync = self.rig.sync
         self._send_frames(self.flow.frames_to_send(taken=0))
         sync.begin_measure()
         if sync.realtime:
             with sync.lock:
-                for node in self.nodes:
-                    network.send_message(0x400 + node, bytes([STREAM_RUN]))
+                self._send_start()
                 start = sync.count + 1
             try:
                 self.started_at, _ = sync.sent_at(start, self.config.timeouts.monitor_s)
@@ -284,13 +330,27 @@ class _Streamer:
             every = self.config.monitor_every_syncs
             locate = lambda bus_time: sync.report_sync_before(bus_time, every)  # noqa: E731
         else:
-            for node in self.nodes:
-                network.send_message(0x400 + node, bytes([STREAM_RUN]))
+            self._send_start()
             sync.send()
             start, locate = sync.count, None
         self.sync0 = start - 1          # stream SYNC s is SYNC number sync0 + s since Operational
         self.monitor.start(self.sync0, locate)
         self.last_topup = time.perf_counter()
+        self._check_started()
+
+    def _send_start(self) -> None:
+        """RPDO3 'run' to every axis, twice: it acts at the next SYNC, so a copy is harmless and a
+        lost frame (one in twenty on a bad bus) rarely keeps an axis from starting."""
+        for _ in range(2):
+            for node in self.nodes:
+                self.rig.network.send_message(0x400 + node, bytes([STREAM_RUN]))
+
+    def _check_started(self) -> None:
+        """Every axis runs: a start frame (RPDO3) lost on the way leaves its drive holding (stop all)."""
+        for node in self.nodes:
+            if self.rig.drive(node).read_at(0x2200, 3) != STREAM_RUN and self.stopped_by is None:
+                self.stopped_by = f"node {node}: did not start with the others (its start frame RPDO3 was lost)"
+        self.events.add(0.0, 0, f"started {len(self.nodes)} axes, {self.cycles} cycles, buffers {self.target} setpoints")
 
     def _loop(self) -> None:
         options, sync = self.options, self.rig.sync
@@ -356,6 +416,22 @@ class _Streamer:
             for node in self.nodes:
                 network.send_message(0x200 + node, self.frames[node][k])
         self.flow.sent_now(n, self.rig.sync.count)
+        last = self.flow.sent_frames == self.flow.total_frames
+        if last or self.flow.sent_frames - self.anchored_frames >= self.config.monitor_every_syncs:
+            self._send_anchors()
+
+    def _send_anchors(self) -> None:
+        """RPDO4 to every axis: after this many setpoints of the stream, this absolute target (PROTOCOL.md).
+
+        Sent behind the frames it counts, so each drive compares it with what it
+        received of them: a lost or repeated frame shows as a count and a position
+        that differ, and the drive makes them good (sim_bus/drive.py `_anchor`).
+        """
+        count = self.flow.sent
+        for node in self.nodes:
+            position = int(self.setpoints[node].target_increments[count - 1])
+            self.rig.network.send_message(0x500 + node, struct.pack("<Ii", count, position))
+        self.anchored_frames = self.flow.sent_frames
 
     def _pace_lockstep(self) -> None:
         """Stay at most one report period ahead of the drives: wait for the reports due."""
@@ -398,7 +474,7 @@ class _Streamer:
         all means the SYNCs stopped.
         """
         allowed = self.config.missed_cycles_allowed
-        for node, (_, underruns) in self.counters.items():
+        for node, (_, underruns, _, _) in self.counters.items():
             if self.stopped_by == f"node {node}: {EMCY_TEXT[0x8700]} (EMCY 0x8700)" and underruns is not None:
                 cause = "setpoint underrun" if underruns >= allowed else "SYNC loss"
                 self.stopped_by = f"node {node}: {cause}, {underruns} empty cycles (EMCY 0x8700)"
@@ -414,35 +490,75 @@ class _Streamer:
             return str(emergencies[0])
         return f"node {node}: fault (statusword 0x{statusword:04X}, error code 0x{drive.read_at(0x603F):04X})"
 
+    def _watch_nodes(self) -> None:
+        """What the drives said before the stream: heartbeats and boot-ups so far, EMCYs seen."""
+        drives = self.rig.drives
+        self.boot_ups = {node: drive.boot_ups for node, drive in drives.items()}
+        self.heartbeat_seen = {node: (drive.heartbeats, 0) for node, drive in drives.items()}   # (count, at cycle)
+        self.emcy_logged = {node: 0 for node in drives}
+
     def _check_faults(self) -> None:
         if self.interrupted.is_set():
             self.stopped_by = self.stopped_by or "SIGINT"
-        for drive in self.rig.drives.values():
+        now = self._drive_time_s()
+        for node, drive in self.rig.drives.items():
+            self._log_emcys(node, drive, now)
             emergencies = drive.emergencies()
             if emergencies and self.stopped_by is None:
                 self.stopped_by = str(emergencies[0])
-        if self.rig.sync.realtime and self.stopped_by is None:
-            limit = 3 * self.config.heartbeat_period_s
-            for node, drive in self.rig.drives.items():
-                since = drive.seconds_since_heartbeat()
-                if since is not None and since > limit:
-                    self.stopped_by = f"node {node}: heartbeat lost ({since:.2f} s > {limit:g} s)"
+            if drive.boot_ups > self.boot_ups[node] and self.stopped_by is None:
+                self.stopped_by = f"node {node}: reset (boot-up message), back in pre-operational"
+            self._check_heartbeat(node, drive)
+
+    def _log_emcys(self, node: int, drive, now: float) -> None:
+        seen = sorted(drive.emergencies() + drive.warnings(), key=lambda e: e.time_s)
+        for emcy in seen[self.emcy_logged[node]:]:
+            self.events.add(now, node, str(emcy))
+            if emcy in drive.warnings():
+                self.warnings.append(str(emcy))
+        self.emcy_logged[node] = len(seen)
+
+    def _check_heartbeat(self, node: int, drive) -> None:
+        """A drive's heartbeat silent for HEARTBEAT_PERIODS periods of drive time (either timing mode)."""
+        count, at_cycle = self.heartbeat_seen[node]
+        if drive.heartbeats != count:
+            self.heartbeat_seen[node] = (drive.heartbeats, self.consumed)
+            return
+        silent_s = (self.consumed - at_cycle) * DRIVE_CYCLE_S
+        limit = HEARTBEAT_PERIODS * self.config.heartbeat_period_s
+        if silent_s > limit and self.stopped_by is None:
+            self.stopped_by = f"node {node}: heartbeat lost (none for {silent_s:.2f} s > {limit:g} s)"
 
     # --- endings --------------------------------------------------------------------------------
 
     def _read_counters(self) -> None:
-        """setpoints_received and underruns of every axis, before going idle resets them."""
+        """setpoints_received, underruns, setpoints_healed and _removed of every axis, before idle resets them."""
         self.counters = {}
         for node in self.nodes:
             drive = self.rig.drive(node)
             try:
-                self.counters[node] = (int(drive.read_at(0x2200, 4)), int(drive.read_at(0x2200, 5)))
+                self.counters[node] = tuple(int(drive.read_at(0x2200, sub)) for sub in (4, 5, 9, 10))
             except DrivesError as error:
                 self.options.log(f"node {node}: stream counters unread ({error})")
-                self.counters[node] = (None, None)
+                self.counters[node] = (None, None, None, None)
+                continue
+            received, _, healed, removed = self.counters[node]
+            if healed or removed or received != self.flow.sent:
+                self.events.add(self._drive_time_s(), node, f"{self.flow.sent} setpoints sent, {received} received, "
+                                f"{healed} healed, {removed} repeated ones removed")
 
-    def _end(self) -> None:
-        """Normal end: wait for the buffers to be empty (real time: a drive may lag the host's count), then idle."""
+    def _drain(self) -> None:
+        """Wait for the buffers to be empty (real time: a drive may lag the host's count); a drive
+        whose target is then not the planned end lost the last anchor: send it again."""
+        for attempt in range(FINAL_ANCHOR_TRIES + 1):
+            self._wait_buffers_empty()
+            off = [n for n in self.nodes if self.rig.drive(n).read_at(0x607A) != self._final_target(n)]
+            if not off or attempt == FINAL_ANCHOR_TRIES:
+                return
+            self.events.add(self._drive_time_s(), 0, f"nodes {off}: target not the planned end, anchors sent again")
+            self._send_anchors()
+
+    def _wait_buffers_empty(self) -> None:
         deadline = time.monotonic() + self.config.timeouts.monitor_s
         for node in self.nodes:
             drive = self.rig.drive(node)
@@ -450,7 +566,46 @@ class _Streamer:
                 if time.monotonic() > deadline:
                     raise NodeNotResponding(node, "by emptying its setpoint buffer", self.config.timeouts.monitor_s)
                 self.rig.tick()
-            drive.write_at(0x2200, 3, STREAM_IDLE)
+
+    def _final_target(self, node: int) -> int:
+        return int(self.setpoints[node].target_increments[-1])
+
+    def _end(self) -> None:
+        """Normal end: every axis idle (the drive holds its target)."""
+        for node in self.nodes:
+            self.rig.drive(node).write_at(0x2200, 3, STREAM_IDLE)
+
+    def _check_on_target(self) -> None:
+        """Every axis in position: its target the planned end, the mean of its last ON_TARGET_READINGS
+        readings of 0x6064 within ON_TARGET_INCREMENTS of it, within ON_TARGET_TIMEOUT_S of drive time.
+
+        A stream that ends anywhere else is stopped with the axis and its error named,
+        so it never passes for a good one.
+        """
+        readings = {node: [] for node in self.nodes}
+        self.on_target: dict[int, int] = {}          # node -> mean final position (increments) once in position
+        for _ in range(int(round(ON_TARGET_TIMEOUT_S / ON_TARGET_POLL_S))):
+            for node in self.nodes:
+                if node not in self.on_target:
+                    readings[node].append(int(self.rig.drive(node).read_at(0x6064)))
+                    recent = readings[node][-ON_TARGET_READINGS:]
+                    mean = sum(recent) / len(recent)
+                    if len(recent) == ON_TARGET_READINGS and abs(mean - self._final_target(node)) <= ON_TARGET_INCREMENTS:
+                        self.on_target[node] = int(round(mean))
+            if len(self.on_target) == len(self.nodes):
+                break
+            self.rig.settle(ON_TARGET_POLL_S)
+        for node in self.nodes:
+            if node in self.on_target:
+                continue
+            recent = readings[node][-ON_TARGET_READINGS:]
+            error = sum(recent) / len(recent) - self._final_target(node)
+            target_error = int(self.rig.drive(node).read_at(0x607A)) - self._final_target(node)
+            why = f"its target is {target_error} increments off the planned end" if target_error else \
+                f"not settled within {ON_TARGET_TIMEOUT_S:g} s"
+            self.stopped_by = self.stopped_by or (
+                f"node {node}: ended {error:+.1f} increments off its target ({why}; window +-{ON_TARGET_INCREMENTS})")
+        self.events.add(self._drive_time_s(), 0, f"on target: {sorted(self.on_target)} of {self.nodes}")
 
     def _stop_all(self) -> None:
         """Quick stop every axis, stream idle, let the ramp run, disable every axis (never raises)."""
@@ -510,7 +665,7 @@ class _Streamer:
             missed_cycles=missed,
             late_cycles=late,
             underruns=sum(a.underruns for a in outcomes),
-            lost_setpoints=sum(a.setpoints_sent - a.setpoints_received for a in outcomes),
+            lost_setpoints=sum(a.setpoints_sent - a.setpoints_received + a.repeated_setpoints for a in outcomes),
             max_following_error_rad=max(a.max_following_error_rad for a in outcomes),
             rms_following_error_rad=float(np.sqrt(np.mean([a.rms_following_error_rad ** 2 for a in outcomes]))),
             bus_load=load.percent,
@@ -525,6 +680,8 @@ class _Streamer:
             axes=axes,
             reports=self.monitor.reports,
             host=self.host.measures,
+            healed_setpoints=sum(a.healed_setpoints + a.repeated_setpoints for a in outcomes),
+            warnings=self.warnings,
         )
 
     def _axis_outcome(self, node: int) -> AxisOutcome:
@@ -532,17 +689,21 @@ class _Streamer:
         sp = self.setpoints[node]
         streamed = min(self.consumed, self.cycles)
         sent = self.flow.sent
-        received, underruns = getattr(self, "counters", {}).get(node, (None, None))
+        received, underruns, healed, removed = getattr(self, "counters", {}).get(node, (None,) * 4)
+        in_position = getattr(self, "on_target", {})
         outcome = AxisOutcome(
             node_id=node,
             commanded=sp,
             final_target_increments=int(sp.target_increments[max(0, streamed - 1)]),
-            final_actual_increments=int(drive.read_at(0x6064)),
+            final_actual_increments=in_position.get(node, int(drive.read_at(0x6064))),
             underruns=underruns if underruns is not None else 0,
             setpoints_sent=sent,
             setpoints_received=received if received is not None else sent,
             max_following_error_rad=0.0,
             rms_following_error_rad=0.0,
+            healed_setpoints=healed or 0,
+            repeated_setpoints=removed or 0,
+            on_target=node in in_position,
         )
         signals = self.options.trace_signals
         if signals:
@@ -565,15 +726,22 @@ class _Streamer:
         return np.asarray([float(scaling.to_rad(r.following_error_increments))
                            for r in self.monitor.reports if r.node_id == node and r.time_s <= end_s])
 
+    def _save_commanded(self) -> None:
+        """The commanded setpoints per axis, before the stream (a host that dies mid-stream leaves them)."""
+        directory = self.options.record_dir
+        if directory is None:
+            return
+        for node, sp in self.setpoints.items():
+            t = DRIVE_CYCLE_S * np.arange(1, sp.cycles + 1)
+            _write_csv(directory / f"commanded-node{node}.csv", "time_s,theta_rad,tau_nm",
+                       np.column_stack([t, sp.theta_rad, sp.tau_nm]))
+
     def _save(self, axes: dict[int, AxisOutcome]) -> None:
-        """Commanded setpoints and traces per axis, each file whole or not at all."""
+        """The traces per axis after the move, each file whole or not at all."""
         directory = self.options.record_dir
         if directory is None:
             return
         for node, axis in axes.items():
-            t = DRIVE_CYCLE_S * np.arange(1, axis.commanded.cycles + 1)
-            _write_csv(directory / f"commanded-node{node}.csv", "time_s,theta_rad,tau_nm",
-                       np.column_stack([t, axis.commanded.theta_rad, axis.commanded.tau_nm]))
             if axis.trace:
                 names = ",".join(["time_s", *axis.trace])
                 _write_csv(directory / f"trace-node{node}.csv", names,

@@ -24,6 +24,7 @@ from canopen.sdo.constants import ABORT_PDO_CANNOT_MAP, ABORT_PDO_LENGTH_EXCEEDE
 
 from sim_bus import plant as pl
 from sim_bus.config import AxisPlant
+from sim_bus.faults import DROP, REPEAT, FrameFaults
 from sim_bus.objects import ABORT_DEVICE_STATE, ABORT_INVALID_VALUE, ObjectStore, SdoAbort
 from sim_bus.sdo_server import SdoServer
 from sim_bus.trace import N_SIGNAL_CODES, TraceRecorder
@@ -57,6 +58,8 @@ EMCY_OVER_TORQUE = 0x8311
 EMCY_ENCODER = 0x7305
 EMCY_BUS_OFF = 0x8140
 EMCY_PDO_LENGTH = 0x8210
+EMCY_REFERENCE_LIMIT = 0x8612     # a setpoint or re-anchoring beyond the drive's limits: refused
+EMCY_ERROR_PASSIVE = 0x8120       # a warning: the drive goes on
 # error register 0x1001 bits: generic, current, communication, device profile
 _ERROR_REGISTER = {0x8: 0x11, 0x7: 0x21, 0x2: 0x03}
 
@@ -101,8 +104,11 @@ class SimDrive:
         self.time_us = 0
         self.nmt = BOOTUP
         self.bus_off_until_us = None
-        self.frame_loss_rate = 0.0
-        self.frame_loss_rng = np.random.default_rng(0)
+        self.error_passive_until_us = None
+        self.frame_faults = FrameFaults()
+        self.corrupt_delta: int | None = None     # the next setpoint's delta is replaced by this (fault injection)
+        self.heartbeat_stopped = False            # the producer died (fault injection); survives a reset
+        self.stream_started_us: int | None = None   # drive time of the first stream start (timed faults)
         self._hooks = {
             0x1003: self._w_error_history, 0x1005: self._w_routes, 0x1006: self._w_cycle_period,
             0x1016: self._w_heartbeat_consumer, 0x1017: self._w_heartbeat_producer,
@@ -137,6 +143,7 @@ class SimDrive:
         self.bank.set_gains(self.axis, plant.pos_kv_per_s, plant.speed_kv_a_s_per_rad, plant.speed_tn_s)
         self.state = SWITCH_ON_DISABLED
         self.buffer: deque = deque()
+        self.stream_setpoints = 0        # the host's count of this stream's setpoints, as the drive holds it
         self.target_inc = float(self.bank.st[self.axis, pl.H0 + pl.STEPS_PER_CYCLE - 1])
         self.vel_ff_inc = 0.0
         self.tau_ff_nm = 0.0
@@ -169,7 +176,7 @@ class SimDrive:
         self.nmt = PRE_OPERATIONAL
         self.send(0x700 + self.node_id, b"\x00")
         period_ms = self.v[(0x1017, 0)]
-        self.hb_next_us = self.time_us + period_ms * 1000 if period_ms else math.inf
+        self.hb_next_us = self.time_us + period_ms * 1000 if period_ms and not self.heartbeat_stopped else math.inf
 
     def on_nmt(self, command: int) -> None:
         if command == 0x01:
@@ -262,7 +269,7 @@ class SimDrive:
 
     def _w_heartbeat_producer(self, index, subindex, value):
         self.v[(index, subindex)] = value
-        self.hb_next_us = self.time_us + value * 1000 if value else math.inf
+        self.hb_next_us = self.time_us + value * 1000 if value and not self.heartbeat_stopped else math.inf
 
     def _w_gains(self, index, subindex, value):
         self.v[(index, subindex)] = value
@@ -282,19 +289,85 @@ class SimDrive:
                 self.v[(0x2200, 2)] = 0
                 self.v[(0x2200, 4)] = 0
                 self.v[(0x2200, 5)] = 0
+                self.v[(0x2200, 9)] = 0
+                self.v[(0x2200, 10)] = 0
+                self.stream_setpoints = 0
                 self.missed = 0
             elif value == 1 and previous != 1:
                 self.trace.stream_started()
                 self.missed = 0
+                if self.stream_started_us is None:
+                    self.stream_started_us = self.time_us
         self.v[(index, subindex)] = value
+        if subindex == 8 and self._accepts_setpoints():
+            self._anchor(self.v[(0x2200, 7)], value)
 
     def _w_setpoint(self, index, subindex, value):
         self.v[(index, subindex)] = value
-        if subindex in (2, 4) and self.state not in (FAULT, FAULT_REACTION_ACTIVE, QUICK_STOP_ACTIVE):
+        if subindex in (2, 4) and self._accepts_setpoints():
+            delta = self.v[(0x2210, subindex - 1)]
+            if self.corrupt_delta is not None:
+                delta, self.corrupt_delta = self.corrupt_delta, None
+            if abs(delta) > self._max_step_inc() or abs(value) > self.v[(0x6072, 0)]:
+                self.fault(EMCY_REFERENCE_LIMIT)          # refused: not buffered, not counted
+                return
             if len(self.buffer) < self.v[(0x2200, 1)]:
-                self.buffer.append((self.v[(0x2210, subindex - 1)], value))
+                self.buffer.append((delta, value))
                 self.v[(0x2200, 2)] = len(self.buffer)
                 self.v[(0x2200, 4)] = (self.v[(0x2200, 4)] + 1) & 0xFFFFFFFF
+                self.stream_setpoints += 1
+
+    def _accepts_setpoints(self) -> bool:
+        return self.state not in (FAULT, FAULT_REACTION_ACTIVE, QUICK_STOP_ACTIVE)
+
+    def _max_step_inc(self) -> float:
+        """The largest position step of one drive cycle: max profile velocity 0x607F (increments/s) x 0.4 ms."""
+        return self.v[(0x607F, 0)] * CYCLE_US * 1e-6
+
+    def _anchor(self, count: int, position: int) -> None:
+        """Re-anchor on the host's word: after `count` setpoints of this stream, the target is `position`.
+
+        Setpoints the drive lacks (lost frames) are added at the end of the buffer
+        and ones it has too many (repeated frames) are taken from its end, so every
+        later setpoint is consumed in the cycle the host meant; the position missing
+        (or too much) is spread over those newest setpoints, so the buffer ends at
+        `position`. Correcting at the end keeps the correction a smooth catch-up:
+        the drive does not know where in the buffer the gap is. A correction the
+        buffer cannot hold, or that needs a step beyond 0x607F, is refused (fault).
+        """
+        missing = count - self.stream_setpoints
+        buffer = self.buffer
+        if missing > 0:
+            if len(buffer) + missing > self.v[(0x2200, 1)]:
+                self.fault(EMCY_REFERENCE_LIMIT)
+                return
+            torque = buffer[-1][1] if buffer else self.v[(0x60B2, 0)]
+            buffer.extend([(0, torque)] * missing)
+            self.v[(0x2200, 9)] += missing
+        elif missing < 0:
+            if len(buffer) < -missing:
+                self.fault(EMCY_REFERENCE_LIMIT)
+                return
+            for _ in range(-missing):
+                buffer.pop()
+            self.v[(0x2200, 10)] += -missing
+        self.stream_setpoints = count
+        end = int(round(self.target_inc)) + sum(delta for delta, _ in buffer)
+        offset = position - end
+        if offset:
+            slots = min(len(buffer), max(abs(missing), 2, math.ceil(abs(offset) / self._max_step_inc())))
+            if not slots:
+                self.fault(EMCY_REFERENCE_LIMIT)
+                return
+            first = len(buffer) - slots
+            for k in range(slots):
+                share = offset * (k + 1) // slots - offset * k // slots
+                delta, torque = buffer[first + k]
+                buffer[first + k] = (delta + share, torque)
+            if any(abs(buffer[first + k][0]) > self._max_step_inc() for k in range(slots)):
+                self.fault(EMCY_REFERENCE_LIMIT)
+                return
+        self.v[(0x2200, 2)] = len(buffer)
 
     def _w_trace(self, index, subindex, value):
         if index == 0x2300 and subindex == 2:
@@ -396,15 +469,17 @@ class SimDrive:
     def on_rpdo(self, pdo: _Pdo, data: bytes) -> None:
         if self.nmt != OPERATIONAL:
             return
-        if self.frame_loss_rate and self.frame_loss_rng.random() < self.frame_loss_rate:
+        fate = self.frame_faults.fate() if self.frame_faults.active else None
+        if fate == DROP:
             return
         if len(data) < pdo.layout.size:
             self._emcy(EMCY_PDO_LENGTH)
             return
-        if pdo.trans_type <= 240:
-            pdo.latched = bytes(data)
-        else:
-            self._apply_rpdo(pdo, data)
+        for _ in range(2 if fate == REPEAT else 1):
+            if pdo.trans_type <= 240:
+                pdo.latched = bytes(data)
+            else:
+                self._apply_rpdo(pdo, data)
 
     def _apply_rpdo(self, pdo: _Pdo, data: bytes) -> None:
         for key, value in zip(pdo.keys, pdo.layout.unpack_from(data)):
@@ -710,6 +785,10 @@ class SimDrive:
         if self.bus_off_until_us is not None and self.time_us >= self.bus_off_until_us:
             self.bus_off_until_us = None
             self._emcy(EMCY_BUS_OFF)
+        if self.error_passive_until_us is not None and self.time_us >= self.error_passive_until_us:
+            self.error_passive_until_us = None
+            self.v[(0x1001, 0)] = 0
+            self._send_emcy(0x0000)                        # error active again
         if self.time_us >= self.hb_next_us:
             period_ms = self.v[(0x1017, 0)]
             self.hb_next_us = self.hb_next_us + period_ms * 1000 if period_ms else math.inf
@@ -735,6 +814,20 @@ class SimDrive:
         """Leave the bus for `seconds` (of the drive's clock): nothing in, nothing out; EMCY on return."""
         self.bus_off_until_us = self.time_us + int(seconds * 1e6)
         self._communication_lost(EMCY_BUS_OFF)
+
+    def go_error_passive(self, seconds: float) -> None:
+        """The CAN controller's error counters pass 127 for `seconds`: EMCY 0x8120 (a warning), then 0x0000."""
+        self.error_passive_until_us = self.time_us + int(seconds * 1e6)
+        self._emcy(EMCY_ERROR_PASSIVE)
+
+    def reset(self) -> None:
+        """The drive resets by itself (watchdog, supply dip): boot-up message, pre-operational, power off."""
+        self.on_nmt(0x81)
+
+    def stop_heartbeat(self) -> None:
+        """The heartbeat producer stops for good (the drive still answers SDO and PDO)."""
+        self.heartbeat_stopped = True
+        self.hb_next_us = math.inf
 
     @property
     def on_bus(self) -> bool:

@@ -29,6 +29,7 @@ from sim_bus import plant as pl
 from sim_bus.config import AxisPlant, RigConfig, rig_config
 from sim_bus.drive import SimDrive
 from sim_bus.errors import SimConfigError
+from sim_bus.faults import FrameFaults, FrameLoss, TimedFault
 
 _WAKE = object()          # put into the bus' receive queue: run the queued calls now
 # Real time: cycles that start late run back to back until the clock is caught up (a drive's
@@ -92,6 +93,8 @@ class SimRig:
         self._held = None                # a frame stamped after the cycle being caught up
         for axis, node in enumerate(self.config.node_ids):
             self.drives[node] = SimDrive(node, axis, self.config.axes[node], self.bank, self._send, self._rebuild_routes)
+        for loss in self.config.frame_losses:
+            self._set_frame_faults(loss)
         self._rebuild_routes()
         self.bank.run_cycle(None)        # no axis active: loads (or compiles) the kernel before the clock starts
         for drive in self.drives.values():
@@ -123,6 +126,7 @@ class SimRig:
                 # later one: the SYNCs of a late stretch stay between the cycles they came between.
                 self._take_sent_before(time.time() - (now - next_cycle))
                 self._guarded(self._run_cycles, {node: 1 for node in self.drives})
+                self._guarded(self._timed_faults_due, None)
                 next_cycle += pl.CYCLE_S
                 if now - next_cycle > CATCH_UP_LIMIT_S:   # a paused process: skip, and say so
                     self.overruns += 1
@@ -224,6 +228,7 @@ class SimRig:
         if self.lockstep and any(kind == "sync" for _, kind, _ in targets):
             # lockstep: every drive's clock advances with SYNC, on the bus or not
             self._run_cycles({node: drive.cycles_per_sync for node, drive in self.drives.items()})
+            self._timed_faults_due(None)
 
     def _run_cycles(self, cycles: dict[int, int]) -> None:
         """Run each node's given number of drive cycles, all axes together in the bank."""
@@ -276,16 +281,72 @@ class SimRig:
                 self._stall_until = time.perf_counter() + seconds
         self._call(stall)
 
-    def set_frame_loss(self, node: int, rate: float, seed: int | None = None) -> None:
-        """Drop each RPDO frame to `node` with probability `rate` (seeded: the same frames every run)."""
-        if not 0.0 <= rate <= 1.0:
-            raise SimConfigError("rate", rate, "must be within 0..1")
+    def set_frame_loss(self, node: int, rate: float, seed: int | None = None, burst_rate: float = 0.0,
+                       burst_frames: int = 10, repeat_rate: float = 0.0) -> None:
+        """RPDO frames to `node`: each lost with probability `rate`, the start of a burst of
+        `burst_frames` lost with `burst_rate`, delivered twice with `repeat_rate` (seeded: the same
+        frames every run; sim_bus/faults.py)."""
+        for name, value in (("rate", rate), ("burst_rate", burst_rate), ("repeat_rate", repeat_rate)):
+            if not 0.0 <= value <= 1.0:
+                raise SimConfigError(name, value, "must be within 0..1")
+        if burst_frames < 1:
+            raise SimConfigError("burst_frames", burst_frames, "must be >= 1")
+        self._drive(node)
+        loss = FrameLoss(node, rate, burst_rate, burst_frames, repeat_rate, seed)
+        self._call(lambda: self._set_frame_faults(loss))
 
-        def set_loss():
-            drive = self._drive(node)
-            drive.frame_loss_rate = rate
-            drive.frame_loss_rng = np.random.default_rng(self.config.seed + node if seed is None else seed)
-        self._call(set_loss)
+    def _set_frame_faults(self, loss: FrameLoss) -> None:
+        seed = self.config.seed + loss.node if loss.seed is None else loss.seed
+        self._drive(loss.node).frame_faults = FrameFaults(loss, seed)
+
+    def inject_error_passive(self, node: int, seconds: float) -> None:
+        """The drive's CAN controller is error-passive for `seconds`: EMCY 0x8120 (a warning), then 0x0000."""
+        if seconds <= 0:
+            raise SimConfigError("seconds", seconds, "must be > 0")
+        self._call(lambda: self._drive(node).go_error_passive(seconds))
+
+    def reset_node(self, node: int) -> None:
+        """The drive resets by itself mid-whatever: boot-up message, pre-operational, power off."""
+        self._call(lambda: self._drive(node).reset())
+
+    def stop_heartbeat(self, node: int) -> None:
+        """The drive's heartbeat stops for good; SDO and PDOs go on."""
+        self._call(lambda: self._drive(node).stop_heartbeat())
+
+    def corrupt_next_setpoint(self, node: int, delta_increments: int) -> None:
+        """The next setpoint `node` receives has this position step instead of the host's."""
+        def corrupt():
+            self._drive(node).corrupt_delta = int(delta_increments)
+        self._call(corrupt)
+
+    def _timed_faults_due(self, _) -> None:
+        """Start the rig file's timed faults whose time after their node's stream start has come."""
+        for fault in list(self._timed):
+            drives = [self.drives[fault.node]] if fault.node is not None else list(self.drives.values())
+            started = [d for d in drives if d.stream_started_us is not None]
+            if not started or max(d.time_us - d.stream_started_us for d in started) < fault.at_s * 1e6:
+                continue
+            self._timed.remove(fault)
+            self.faults_done.append((started[0].time_us * 1e-6, fault))
+            self._start_fault(fault)
+
+    def _start_fault(self, fault: TimedFault) -> None:
+        node = fault.node
+        if fault.kind == "error_passive":
+            self.inject_error_passive(node, fault.seconds)
+        elif fault.kind == "bus_off":
+            self.inject_bus_off(node, fault.seconds)
+        elif fault.kind == "reset":
+            self.reset_node(node)
+        elif fault.kind == "sync_stall":
+            self.stall_host(fault.syncs * self._sync_period_s())
+        elif fault.kind == "corrupt_setpoint":
+            self.corrupt_next_setpoint(node, fault.delta_increments)
+        elif fault.kind == "heartbeat_stop":
+            self.stop_heartbeat(node)
+
+    def _sync_period_s(self) -> float:
+        return next(iter(self.drives.values())).cycles_per_sync * pl.CYCLE_S
 
     def inject(self, node: int, fault: str) -> None:
         """Trip a drive's detector: "over_torque", "following_error" or "encoder" (PROTOCOL.md fault table)."""

@@ -10,13 +10,14 @@ def test_worst_case_frame_lengths_of_the_protocol():
     assert (frame_bits(8), frame_bits(0), frame_bits(1)) == (135, 55, 65)
 
 
-def test_default_rig_is_77_4_percent_and_passes_without_warning():
+def test_default_rig_is_78_8_percent_and_passes_without_warning():
     load = stream_load(1_000_000, axes=4, sync_period_s=8e-4, monitor_every_syncs=50, heartbeat_period_s=0.1)
     parts = {t.name: 100 * t.bits_per_s / load.bitrate for t in load.traffic}
     assert parts["setpoints"] == pytest.approx(67.5)
     assert parts["SYNC"] == pytest.approx(6.875)
     assert parts["monitoring"] == pytest.approx(2.7)
-    assert load.percent == pytest.approx(77.4, abs=0.05)
+    assert parts["anchors"] == pytest.approx(1.35)          # one 8-byte frame per axis every 40 ms
+    assert load.percent == pytest.approx(78.8, abs=0.05)
     assert load.percent <= 80.0
     assert check_bus_load(load) is None
 
@@ -38,6 +39,6 @@ def test_monitoring_every_tenth_sync_is_warned():
 
 def test_half_the_bitrate_is_refused():
     load = stream_load(500_000, axes=4, sync_period_s=8e-4, monitor_every_syncs=50, heartbeat_period_s=0.1)
-    assert load.percent == pytest.approx(2 * 77.4, abs=0.1)
+    assert load.percent == pytest.approx(2 * 78.8, abs=0.1)
     with pytest.raises(BusLoadError):
         check_bus_load(load)

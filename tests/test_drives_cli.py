@@ -72,9 +72,9 @@ def test_stream_json_and_plot_against_the_simulated_rig(tmp_path, capsys):
     for key in ("cycles", "missed_cycles", "late_cycles", "underruns", "max_following_error_rad",
                 "rms_following_error_rad", "bus_load", "duration_s", "stopped_by"):
         assert key in summary
-    # one axis streamed, all four drives report: 16.9 + 6.9 + 2.7 + 0.3 %
-    assert summary["stopped_by"] is None and summary["bus_load"] == pytest.approx(26.8, abs=0.05)
-    assert "bus load 26.8 %" in captured.err
+    # one axis streamed, all four drives report: 16.9 + 6.9 + 2.7 + 0.3 % + 0.3 % (its anchors)
+    assert summary["stopped_by"] is None and summary["bus_load"] == pytest.approx(27.1, abs=0.05)
+    assert "bus load 27.1 %" in captured.err
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tmp_path / "rec" / "trace-node1.csv").exists()
 
