@@ -13,6 +13,8 @@ be the section itself::
 
 Every field of `AxisPlant` may appear in ``defaults`` and under each axis; a
 name that is not a field, or a value that breaks its rule, is a `SimConfigError`.
+``robot: FILE`` makes the four axes one robot (sim_bus/robot_config.py).
+
 ``faults`` lists what goes wrong on the simulated bus (sim_bus/faults.py)::
 
       faults:
@@ -38,7 +40,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from robot import Robot
 from sim_bus.errors import SimConfigError
+from sim_bus.robot_config import rig_robot
 from sim_bus.faults import FrameLoss, TimedFault, parse_faults
 
 
@@ -140,6 +144,7 @@ class RigConfig:
     node_ids: tuple[int, ...] = (1, 2, 3, 4)
     axes: dict[int, AxisPlant] = field(default_factory=dict)
     seed: int = 0
+    robot: Robot | None = None                   # sim: robot: the four axes move as one robot
     frame_losses: tuple[FrameLoss, ...] = ()      # sim: faults: (sim_bus/faults.py)
     timed_faults: tuple[TimedFault, ...] = ()
 
@@ -192,7 +197,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     data = data.get("sim") or {}
     if not isinstance(data, dict):
         raise SimConfigError(prefix, data, "must be a mapping")
-    known = {"node_ids", "defaults", "axes", "seed", "profile", "faults"}
+    known = {"node_ids", "defaults", "axes", "seed", "robot", "profile", "faults"}
     for key in data:
         if key not in known:
             raise SimConfigError(f"{prefix}.{key}", data[key], f"no such field; known: {', '.join(sorted(known))}")
@@ -220,4 +225,5 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
                    **_axis(per_axis.get(node) or {}, f"{prefix}.axes.{node}")}
         axes[node] = AxisPlant(**entries)
     losses, timed = parse_faults(data.get("faults"), ids)
-    return RigConfig(node_ids=tuple(ids), axes=axes, seed=seed, frame_losses=losses, timed_faults=timed)
+    robot = rig_robot(data.get("robot"), Path(source).parent if isinstance(source, (str, Path)) else None, ids, axes)
+    return RigConfig(node_ids=tuple(ids), axes=axes, seed=seed, frame_losses=losses, timed_faults=timed, robot=robot)

@@ -74,6 +74,8 @@ class SimRig:
         self.drives: dict[int, SimDrive] = {}
         self._routes: dict[int, list] = {}
         self._stall_until = 0.0
+        self._timed = list(self.config.timed_faults)    # not yet happened
+        self.faults_done: list[tuple[float, TimedFault]] = []   # (drive time s, fault) as they happened
         self.errors: list[BaseException] = []   # internal errors met while handling frames (bugs)
 
     # ------------------------------------------------------------------ life cycle
