@@ -73,6 +73,8 @@ def outcome(result, row) -> str:
 
 def thesis_result(row) -> str:
     f = row.figure
+    if f.thesis_ms is None:
+        return f"the thesis' {f.thesis_text or 'figure'}"
     if f.thesis_percent is not None:
         return f"the thesis' {f.thesis_ms:.1f} ms, {f.thesis_percent:+.1f} %"
     return f"the thesis' {f.thesis_ms:.1f} ms"
