@@ -39,6 +39,12 @@ def register(subparsers) -> None:
                         help="skip the discrete optimum (LP, a few hundred ms per case)")
     parser.add_argument("--json", action="store_true", help="also print the table as one JSON object (last line)")
     parser.set_defaults(run=run_plan)
+    sync = which.add_parser("sync", help="synchronised Cartesian moves of the robot vs ruckig with worst-case limits")
+    sync.add_argument("--moves", type=_repeats, default=200, metavar="N", help="seeded random moves; default 200")
+    sync.add_argument("--seed", type=int, default=11, metavar="S", help="default 11")
+    sync.add_argument("--robot", metavar="FILE", help="robot file; default examples/flexpicker.yaml")
+    sync.add_argument("--json", action="store_true", help="also print the report as one JSON object (last line)")
+    sync.set_defaults(run=run_sync)
 
 
 def run_plan(args) -> int:
@@ -49,4 +55,15 @@ def run_plan(args) -> int:
     print(format_report(report))
     if args.json:
         print(json.dumps(report))
+    return 0
+
+
+def run_sync(args) -> int:
+    from planner.references.sync_benchmark import format_report, run_sync_benchmark
+
+    report = run_sync_benchmark(args.moves, args.seed, args.robot,
+                                progress=lambda message: print(f"bench sync: {message}", file=sys.stderr, flush=True))
+    print(format_report(report))
+    if args.json:
+        print(json.dumps(report, default=float))
     return 0

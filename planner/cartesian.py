@@ -12,19 +12,26 @@ The true model. Each axis' own dynamics is omega_i' = G_i (tau_i +
 tau_ext,i(q)) / I_i(q), with q all four joints at that sample (the coupling
 terms of the full rigid-body model are the feedforward's job). In
 time-synchronised mode the other axes are not where the straight line puts
-them when axis i is at theta_i, so the move is re-planned at the same count
-with each axis' parameters taken at the joints the previous plan visited
-(as functions of theta_i, interpolated between its samples), until the
-re-simulation of every axis through I_i(q_k), tau_ext,i(q_k) at every sample
-ends on its finish (TRUE_MODEL_TOLERANCE) within its limits. The result says
-whether it does (`feasible`), how far the plate ends from its target, whether
-the plate stayed in the workspace at every sample (else `UnreachablePoint`),
-and its largest distance from the straight Cartesian segment (mm).
+them when axis i is at theta_i, and the line's parameters are interpolated,
+so the planned controls miss the finish under the true model by up to about
+1e-2 rad/s. `onto_true_model` evaluates the robot at the joints each axis
+visits and changes every control of every axis by the least-norm amount that
+lands it on its finish with those parameters held per sample (a linear
+problem once they are given, so one solve each), and repeats until the
+re-simulation through I_i(q_k), tau_ext,i(q_k) ends within
+TRUE_MODEL_TOLERANCE (each round shrinks the error about a hundredfold; four
+or five rounds). The correction also touches the samples where the slowest
+axis is at its limit, so the axes are planned within limits drawn in by
+TRUE_MODEL_MARGINS (the first that keeps the true limits is taken). The
+result says whether the true model keeps every limit and ends on the target
+(`feasible`), how far the plate ends from its target, and its largest
+distance from the straight Cartesian segment (mm); a plate that leaves the
+workspace at some sample is an `UnreachablePoint`.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -40,8 +47,13 @@ from planner.trajectory import Trajectory, check_limits
 LINE_POINTS = 17
 # Rounds of correction onto the true model (each evaluates the robot at every sample).
 TRUE_MODEL_ROUNDS = 6
-# Joint end error (rad) under the true model below which the move is on its target.
-TRUE_MODEL_TOLERANCE = 1e-9
+# Joint end error (rad, rad/s, Nm) under the true model below which the move is on its target
+# (1e-8 rad puts the plate within about 1e-8 m of its target).
+TRUE_MODEL_TOLERANCE = 1e-8
+# The axes are planned within their limits drawn in by each of these in turn, until the controls
+# corrected onto the true model keep the true limits (the correction spreads over every sample,
+# also those where the time-optimal axis is at its limit).
+TRUE_MODEL_MARGINS = (2e-3, 1e-2, 3e-2, 1e-1)
 # Plate end error (m) the issue asks for.
 PLATE_TOLERANCE = 1e-6
 # Limits of every robot axis unless given (motor side; the large case of DESIGN.md's table).
@@ -147,29 +159,59 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     line = q0 + np.outer(s_grid, qf - q0)
     gear = np.asarray(robot.gear_array, dtype=float)
     inertia, tau_ext = rb.axis_inertia(robot, line), rb.axis_tau_ext(robot, line)
+    models = [_model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h) for i in range(4)]
     axes = [AxisMove(State(q0[i], rates[0][i], -tau_ext[0, i]), State(qf[i], rates[1][i], -tau_ext[-1, i]), limits[i],
-                     _model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h)) for i in range(4)]
+                     models[i]) for i in range(4)]
 
     def along(s):
         return (gear / np.column_stack([np.interp(s, s_grid, inertia[:, i]) for i in range(4)]),
                 np.column_stack([np.interp(s, s_grid, tau_ext[:, i]) for i in range(4)]))
 
-    move = onto_true_model(robot, synchronise(axes, mode, along), axes, gear, h)
-    plan_time = time.perf_counter() - began
-    return checked(robot, move, axes, (start, finish), gear, limits, plan_time)
+    for margin in TRUE_MODEL_MARGINS:
+        # an axis of constant dynamics needs no correction, and no margin for it
+        planned = [replace(a, limits=shrunk(a.limits, margin)) if a.model.varying else a for a in axes]
+        move = onto_true_model(robot, synchronise(planned, mode, along), planned, gear, h)
+        result = checked(robot, move, axes, (start, finish), gear, limits, time.perf_counter() - began)
+        if result.feasible:
+            break
+    return result
+
+
+def shrunk(limits: Limits, margin: float) -> Limits:
+    """Every limit drawn in by the fraction margin (room for the correction onto the true model)."""
+    return Limits(*(value * (1.0 - margin) for value in (limits.u_max, limits.u_min, limits.tau_max, limits.tau_min,
+                                                          limits.w_max, limits.w_min)))
+
+
+@dataclass(frozen=True)
+class TabledAxisModel(AxisModel):
+    """An axis model whose I and tau_ext are given on a uniform grid of theta (linear between, ends held).
+
+    The planner's dynamics table is that grid itself (`dynamics_table`), so nothing is resampled.
+    """
+
+    theta0: float = 0.0
+    dtheta: float = 1.0
+    k_table: np.ndarray = field(default_factory=lambda: np.ones(1))
+    c_table: np.ndarray = field(default_factory=lambda: np.zeros(1))
+
+    def dynamics_table(self, theta_low: float, theta_high: float):
+        return self.theta0, self.dtheta, self.k_table, self.c_table
 
 
 def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, gear: float, h: float) -> AxisModel:
-    """An axis model whose I and tau_ext are those at the samples theta (interpolated, ends held).
+    """An axis model whose I and tau_ext are those at the uniformly spaced angles theta (a line; ends held).
 
-    theta must be monotone (a line, or a move that does not turn back); a standing axis keeps its values.
+    A standing axis, or one whose values do not change (the rotational axis), is a constant model.
     """
-    if theta[-1] == theta[0]:
+    if theta[-1] == theta[0] or (np.all(inertia == inertia[0]) and np.all(tau_ext == tau_ext[0])):
         return AxisModel(inertia=float(inertia[0]), gear=gear, tau_ext=float(tau_ext[0]), h=h)
-    order = np.argsort(theta, kind="stable")
+    order = slice(None) if theta[-1] > theta[0] else slice(None, None, -1)
     x, i_values, c_values = theta[order], inertia[order], tau_ext[order]
-    return AxisModel(inertia=lambda th: np.interp(th, x, i_values), gear=gear,
-                     tau_ext=lambda th: np.interp(th, x, c_values), h=h)
+    return TabledAxisModel(inertia=lambda th: np.interp(th, x, i_values), gear=gear,
+                           tau_ext=lambda th: np.interp(th, x, c_values), h=h, theta0=float(x[0]),
+                           dtheta=float((x[-1] - x[0]) / (len(x) - 1)), k_table=gear / i_values,
+                           c_table=np.ascontiguousarray(c_values))
 
 
 def _true_parameters(robot: rb.Robot, trajectories: list[Trajectory], gear: np.ndarray):

@@ -107,19 +107,30 @@ def synchronise(axes: Sequence[AxisMove], mode: str = "time", along: Optional[Pa
         raise PlannerInputError("axes", 0, "a synchronised move needs at least one axis")
     if len({axis.model.h for axis in axes}) != 1:
         raise PlannerInputError("h", [axis.model.h for axis in axes], "must be the same for every axis")
-    alone = samples_alone or [least_count_trajectory(a.start, a.finish, a.limits, a.model).samples for a in axes]
+    if samples_alone is None:
+        optima = [least_count_trajectory(a.start, a.finish, a.limits, a.model) for a in axes]
+        samples_alone = [t.samples for t in optima]
+    else:
+        optima = [None] * len(axes)
     if mode == "time":
-        return time_synchronised(axes, alone)
-    return straight_line(axes, alone, along or own_parameters(axes))
+        return time_synchronised(axes, samples_alone, optima)
+    return straight_line(axes, samples_alone, along or own_parameters(axes))
 
 
-def time_synchronised(axes: Sequence[AxisMove], samples_alone: list[int]) -> SynchronisedMove:
-    """The least count from max(samples_alone) on that every axis can take exactly, and its trajectories."""
+def time_synchronised(axes: Sequence[AxisMove], samples_alone: list[int],
+                      optima: Optional[list[Optional[Trajectory]]] = None) -> SynchronisedMove:
+    """The least count from max(samples_alone) on that every axis can take exactly, and its trajectories.
+
+    optima: the axes' own time-optimal trajectories where known, taken as they are at their own count.
+    """
+    optima = optima or [None] * len(axes)
     first = max(samples_alone)
     blocked = []
     for samples in range(first, first + MAX_BLOCKED_COUNTS + 1):
         try:
-            trajectories = [plan_for_samples(a.start, a.finish, a.limits, a.model, samples) for a in axes]
+            trajectories = [optimum if optimum is not None and optimum.samples == samples else
+                            plan_for_samples(a.start, a.finish, a.limits, a.model, samples)
+                            for a, optimum in zip(axes, optima)]
         except SampleCountBlocked:
             blocked.append(samples)
             continue

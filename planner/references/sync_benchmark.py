@@ -1,0 +1,191 @@
+"""`axisrig bench sync`: synchronised Cartesian moves of the FlexPicker against ruckig with worst-case limits.
+
+Moves: seeded random pairs of plate positions in the workspace cylinder
+(within INSIDE of its radius and height, at least MIN_MOVE_M apart) and tool
+angles, rest to rest, both ends reachable and the plate's path inside the
+workspace (pairs that fail are drawn again and counted).
+
+Ours: `cartesian.plan_cartesian`, time-synchronised, varying dynamics
+I_i(q), tau_ext,i(q) from the robot; its plan_time_s (IK, the robot's
+parameters along the line, the four axes alone, the fixed counts and the
+correction onto the true model; not the checks after it).
+
+ruckig: the practice today, one four-DoF time-synchronised trajectory
+(`ruckig.Synchronization.Time`, `DurationDiscretization.Discrete`, so its
+duration is a whole number of h) with each axis' worst-case constant limits
+over the move, as `ruckig_reference.ruckig_worst_case` takes them for one
+axis: the smallest k = G / I_i along the joint-space line (WORST_CASE_POINTS
+points), the external torque that shrinks each acceleration limit, jerk
+k_min min(u_max, -u_min). Timed: `Ruckig(4, h).calculate` alone, input built
+beforehand.
+
+Reported per move: samples (ours, ruckig), whether ours is synchronised, on
+target (plate within 1e-6 m), feasible under the true model, its count equals
+the largest samples_alone (where no count was blocked); and overall the
+share of moves where ours is no longer than ruckig, the most samples ours is
+longer, the mean saving, and the median planning times.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import ruckig
+
+import robot as rb
+from planner.cartesian import PLATE_TOLERANCE, ROBOT_LIMITS, Pose, plan_cartesian
+from planner.model import Limits
+
+DEFAULT_MOVES = 200
+DEFAULT_SEED = 11
+INSIDE = 0.9
+MIN_MOVE_M = 0.01
+PHI_RANGE_RAD = 1.0
+WORST_CASE_POINTS = 33
+H = 4e-4
+
+
+@dataclass
+class SyncResult:
+    """One move: ours against ruckig's worst-case time-synchronised trajectory (samples of H)."""
+
+    start: list
+    finish: list
+    samples: int
+    samples_alone: list
+    blocked: list
+    ruckig_samples: int
+    synchronized: bool
+    plate_error_m: float
+    feasible: bool
+    path_deviation_mm: float
+    plan_time_s: float
+    ruckig_time_s: float
+
+
+def random_moves(robot: rb.Robot, n: int, seed: int = DEFAULT_SEED):
+    """n (Pose, Pose) pairs, reachable at both ends (module docstring); and how many draws were refused."""
+    rng = np.random.default_rng(seed)
+    w = robot.workspace
+    moves, refused = [], 0
+
+    def draw():
+        radius = INSIDE * w.radius_m * np.sqrt(rng.random())
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        middle, half = (w.y_top_m + w.y_bottom_m) / 2.0, INSIDE * (w.y_top_m - w.y_bottom_m) / 2.0
+        xyz = (radius * np.cos(angle), middle + rng.uniform(-half, half), radius * np.sin(angle))
+        return Pose(tuple(float(v) for v in xyz), float(rng.uniform(-PHI_RANGE_RAD, PHI_RANGE_RAD)))
+
+    while len(moves) < n:
+        a, b = draw(), draw()
+        if (np.linalg.norm(np.subtract(a.xyz, b.xyz)) < MIN_MOVE_M or rb.check_reachable(robot, a.xyz) is not None
+                or rb.check_reachable(robot, b.xyz) is not None):
+            refused += 1
+            continue
+        moves.append((a, b))
+    return moves, refused
+
+
+def worst_case_input(robot: rb.Robot, start: Pose, finish: Pose, limits: Limits) -> ruckig.InputParameter:
+    """ruckig's four-DoF input with each axis' worst-case constant limits along the joint-space line."""
+    q0, qf = rb.ik(robot, start.xyz, phi=start.phi), rb.ik(robot, finish.xyz, phi=finish.phi)
+    line = q0 + np.outer(np.linspace(0.0, 1.0, WORST_CASE_POINTS), qf - q0)
+    k = np.asarray(robot.gear_array, float) / rb.axis_inertia(robot, line)
+    c = rb.axis_tau_ext(robot, line)
+    k_min, c_min, c_max = k.min(axis=0), c.min(axis=0), c.max(axis=0)
+    inp = ruckig.InputParameter(4)
+    inp.current_position, inp.target_position = list(q0), list(qf)
+    inp.current_velocity = inp.current_acceleration = inp.target_velocity = inp.target_acceleration = [0.0] * 4
+    inp.max_velocity, inp.min_velocity = [limits.w_max] * 4, [limits.w_min] * 4
+    inp.max_acceleration = list(k_min * (limits.tau_max + c_min))
+    inp.min_acceleration = list(k_min * (limits.tau_min + c_max))
+    inp.max_jerk = list(k_min * min(limits.u_max, -limits.u_min))
+    inp.synchronization = ruckig.Synchronization.Time
+    inp.duration_discretization = ruckig.DurationDiscretization.Discrete
+    return inp
+
+
+def ruckig_samples(inp: ruckig.InputParameter, h: float = H) -> tuple[int, float]:
+    """(samples, calculate time s) of ruckig's synchronised Discrete trajectory."""
+    trajectory = ruckig.Trajectory(4)
+    planner = ruckig.Ruckig(4, h)
+    began = time.perf_counter()
+    result = planner.calculate(inp, trajectory)
+    elapsed = time.perf_counter() - began
+    if result != ruckig.Result.Working:
+        raise RuntimeError(f"ruckig could not plan: {result}")
+    return int(round(trajectory.duration / h)), elapsed
+
+
+def compare(robot: rb.Robot, start: Pose, finish: Pose, limits: Limits) -> SyncResult:
+    """One move planned by both (module docstring)."""
+    ours = plan_cartesian(robot, start, finish, [limits] * 4, H, "time")
+    samples, ruckig_time = ruckig_samples(worst_case_input(robot, start, finish, limits))
+    return SyncResult(list(start.xyz) + [start.phi], list(finish.xyz) + [finish.phi], ours.move.samples,
+                      ours.move.samples_alone, ours.move.blocked, samples, ours.synchronized,
+                      ours.plate_error_m, ours.feasible, ours.path_deviation_mm, ours.plan_time_s, ruckig_time)
+
+
+def run_sync_benchmark(n_moves: int = DEFAULT_MOVES, seed: int = DEFAULT_SEED, robot_file=None,
+                       limits: Limits | None = None, progress=None) -> dict:
+    """Every move compared; the summary of module docstring and the per-move results."""
+    robot = rb.load_robot(robot_file)
+    limits = limits or Limits.symmetric(ROBOT_LIMITS["u_max"], ROBOT_LIMITS["tau_max"], ROBOT_LIMITS["w_max"])
+    moves, refused = random_moves(robot, n_moves + 1, seed)
+    compare(robot, *moves[0], limits)            # warm-up: the compiled planner loaded
+    results, path_refused = [], 0
+    for index, (start, finish) in enumerate(moves[1:]):
+        try:
+            results.append(compare(robot, start, finish, limits))
+        except rb.UnreachablePoint:
+            path_refused += 1      # the plate's path leaves the workspace
+        if progress and (index + 1) % 50 == 0:
+            progress(f"{index + 1} of {n_moves} moves")
+    return summary(results, refused, path_refused, limits)
+
+
+def summary(results: list[SyncResult], refused: int, path_refused: int, limits: Limits) -> dict:
+    ours = np.array([r.samples for r in results])
+    theirs = np.array([r.ruckig_samples for r in results])
+    unblocked = [r for r in results if not r.blocked]
+    return {
+        "moves": len(results), "draws_refused": refused, "paths_leaving_workspace": path_refused,
+        "limits": asdict(limits),
+        "synchronized_all": all(r.synchronized for r in results),
+        "on_target_all": all(r.plate_error_m <= PLATE_TOLERANCE for r in results),
+        "largest_plate_error_m": max(r.plate_error_m for r in results),
+        "feasible_all": all(r.feasible for r in results),
+        "no_longer_than_ruckig_share": float(np.mean(ours <= theirs)),
+        "most_samples_longer": int(np.max(ours - theirs)),
+        "mean_saving_share": float(np.mean((theirs - ours) / theirs)),
+        "mean_samples": float(ours.mean()), "mean_ruckig_samples": float(theirs.mean()),
+        "count_is_largest_alone_all": all(r.samples == max(r.samples_alone) for r in unblocked),
+        "moves_with_blocked_counts": len(results) - len(unblocked),
+        "median_plan_time_s": float(np.median([r.plan_time_s for r in results])),
+        "p99_plan_time_s": float(np.percentile([r.plan_time_s for r in results], 99)),
+        "median_ruckig_time_s": float(np.median([r.ruckig_time_s for r in results])),
+        "results": [asdict(r) for r in results],
+    }
+
+
+def format_report(report: dict) -> str:
+    """The table of `axisrig bench sync`."""
+    def ms(seconds):
+        return f"{seconds * 1e3:.3f} ms"
+
+    rows = [
+        ("moves (rest to rest, four axes, varying dynamics)", f"{report['moves']}"),
+        ("duration, mean samples: ours / ruckig worst-case", f"{report['mean_samples']:.1f} / {report['mean_ruckig_samples']:.1f}"),
+        ("ours no longer than ruckig", f"{100 * report['no_longer_than_ruckig_share']:.1f} %"),
+        ("ours longer by at most", f"{report['most_samples_longer']} samples"),
+        ("mean saving", f"{100 * report['mean_saving_share']:.1f} %"),
+        ("every axis ends at the same sample", str(report["synchronized_all"])),
+        ("plate within 1e-6 m of target", f"{report['on_target_all']} (largest {report['largest_plate_error_m']:.2e} m)"),
+        ("feasible under the true model", str(report["feasible_all"])),
+        ("N = largest samples_alone (no count blocked)", str(report["count_is_largest_alone_all"])),
+        ("planning time, median: ours / ruckig", f"{ms(report['median_plan_time_s'])} / {ms(report['median_ruckig_time_s'])}"),
+        ("planning time, p99: ours", ms(report["p99_plan_time_s"])),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
