@@ -172,11 +172,6 @@ class Drive:
         if state == 0:
             self.boot_ups += 1
 
-    def seconds_since_heartbeat(self) -> float | None:
-        """Host time (s) since the last heartbeat, None if none came yet."""
-        stamp = self.node.nmt.timestamp
-        return None if stamp is None else time.time() - stamp
-
     # --- CiA 402 -----------------------------------------------------------------------------
 
     def statusword(self) -> int:

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from drives.monitor import open_recording
+
 EVENTS_HEADER = "time_s,node,event\n"
 
 
@@ -27,12 +29,7 @@ class EventLog:
 
     def __init__(self, path: Path | None):
         self.events: list[Event] = []
-        self._file = None
-        if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(path, "a", buffering=1)
-            if self._file.tell() == 0:
-                self._file.write(EVENTS_HEADER)
+        self._file = None if path is None else open_recording(path, EVENTS_HEADER)
 
     def add(self, time_s: float, node: int, text: str) -> None:
         event = Event(time_s, node, text)

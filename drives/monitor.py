@@ -46,6 +46,15 @@ class Report:
                 f"{float(scaling.to_rad(self.following_error_increments)):.9f}\n")
 
 
+def open_recording(path: Path, header: str):
+    """A CSV recording to append to, line-buffered (each line on disk as written), header if new."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    file = open(path, "a", buffering=1)
+    if file.tell() == 0:
+        file.write(header)
+    return file
+
+
 class Monitor:
     """Subscribes to the report TPDOs of `node_ids` until `close()`."""
 
@@ -66,12 +75,7 @@ class Monitor:
         self.sets_received = 0
         self.last_sync = 0             # stream SYNC of the newest complete set
         self.reports: list[Report] = []
-        self._file = None
-        if record_path is not None:
-            record_path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(record_path, "a", buffering=1)
-            if self._file.tell() == 0:
-                self._file.write(CSV_HEADER)
+        self._file = None if record_path is None else open_recording(record_path, CSV_HEADER)
         self._subscriptions = []
         for node in self.node_ids:
             for kind, cob in ((1, 0x180 + node), (2, 0x280 + node)):

@@ -26,6 +26,8 @@ def stream(faults, tmp_path, nodes=(1, 2, 3, 4), to=0.3):
         result = rig.stream(moves, StreamOptions(record_dir=tmp_path, **QUIET))
         rig.settle(0.1)
         truths = {n: sim.truth(n) for n in nodes}
+    timed = [f["kind"] for f in faults if f["kind"] != "frame_loss"]
+    assert [fault.kind for _, fault in sim.faults_done] == timed          # each timed fault happened, once
     with open(tmp_path / "events.csv") as f:
         events = list(csv.DictReader(f))
     with open(tmp_path / "monitor.csv") as f:
