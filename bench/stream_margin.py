@@ -1,0 +1,125 @@
+"""The real-time stream's margin (issue 14 item 4): the lowest buffer level, before and after the real-time host.
+
+    .venv/bin/python bench/stream_margin.py [--seconds 60] [--loss 0.01] [--cases all|in-process|served after|hog,...]
+
+Each case is one `axisrig stream --realtime --json` of four axes (0 -> 0.5 rad and back for
+--seconds of motion, 1 % of every axis' setpoint frames lost by default: the rig file's
+`sim: faults:`), in a fresh process:
+
+- sim: `in-process` (`--sim`: the simulated drives' thread shares the host's GIL) or
+  `served` (`axisrig sim --serve`, its own process at real-time priority, as a real rig's
+  drives keep their own clock; the host's rig file differs only in its bus section);
+- host: `before` (`--normal-priority`: the present behaviour, only the SYNC thread at
+  SCHED_FIFO, gc running) or `after` (every thread SCHED_FIFO, memory locked, gc paused);
+- with or without one CPU-bound process beside it (`python -c "while True: pass"`, killed after).
+
+The simulation runs the drive defaults' physics (sim profile ideal), so what differs between
+cases is the host's timing. Prints one line per case; numbers depend on what else runs.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+AXISRIG = [sys.executable, "-m", "axisrig.cli"]
+NODES = (1, 2, 3, 4)
+CASES = {   # name: (sim placement, host, hog)
+    "in-process before": ("in-process", "before", False),
+    "in-process after": ("in-process", "after", False),
+    "in-process before + hog": ("in-process", "before", True),
+    "in-process after + hog": ("in-process", "after", True),
+    "served before": ("served", "before", False),
+    "served after": ("served", "after", False),
+    "served before + hog": ("served", "before", True),
+    "served after + hog": ("served", "after", True),
+}
+
+
+def rig_file(directory: Path, loss: float, bus: dict | None) -> Path:
+    """drives/rig.example.yaml with the simulation's faults (and the served bus, if any)."""
+    data = yaml.safe_load((ROOT / "drives" / "rig.example.yaml").read_text())
+    data["sim"] = {"profile": "ideal",
+                   "faults": [{"kind": "frame_loss", "node": n, "rate": loss} for n in NODES] if loss else []}
+    if bus is not None:
+        data["bus"] = bus
+    path = directory / ("rig-served.yaml" if bus else "rig.yaml")
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@contextlib.contextmanager
+def running(argv: list[str], first_line: bool = False):
+    """A process for the time of the block (and its first line of output); terminated after."""
+    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE if first_line else subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, text=True)
+    try:
+        yield process.stdout.readline() if first_line else None
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
+
+
+def stream(rig: Path, sim: str, host: str, seconds: float, out: str) -> dict:
+    argv = [*AXISRIG, "stream", "--realtime", "--json", "--no-trace", "--config", str(rig),
+            "--repeat-for", str(seconds), "--out", out]
+    argv += ["--sim"] if sim == "in-process" else []
+    argv += ["--normal-priority"] if host == "before" else []
+    for node in NODES:
+        argv += ["--axis", str(node), "--to", "0.5"]
+    done = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT)
+    if not done.stdout.strip():
+        raise SystemExit(f"axisrig stream failed: {done.stderr.strip()}")
+    return json.loads(done.stdout)
+
+
+def run_case(name: str, seconds: float, loss: float, directory: Path) -> dict:
+    sim, host, hog = CASES[name]
+    with contextlib.ExitStack() as stack:
+        rig = rig_file(directory, loss, None)
+        if sim == "served":
+            first = stack.enter_context(running([*AXISRIG, "sim", "--serve", "--port", "0", "--config", str(rig)],
+                                                first_line=True))
+            rig = rig_file(directory, loss, json.loads(first)["bus"])
+        if hog:
+            stack.enter_context(running([sys.executable, "-c", "while True: pass"]))
+        return stream(rig, sim, host, seconds, str(directory / "out"))
+
+
+def line(name: str, r: dict) -> str:
+    j, b, h = r.get("jitter_ms", {}), r["buffer"], r.get("host", {})
+    final = max(abs(e) for e in r["final_position_error_increments"].values())
+    healed = r.get("healed_setpoints", "-")   # the frame-loss healing (issue 14 item 1), where it exists
+    return (f"{name:24s} {r['duration_s']:7.1f} {r['underruns']:5d} {r['lowest_buffer_level']:4d}/{b['target_setpoints']}"
+            f" {j.get('max', float('nan')):8.1f} {b['max_topup_gap_ms']:7.1f} {r['missed_cycles']:6d}"
+            f" {r['lost_setpoints']:5d} {str(healed):>6s} {final:5d} {h.get('gc_max_pause_ms', 0.0):6.1f}  {r['stopped_by']}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="seconds of motion per stream")
+    parser.add_argument("--loss", type=float, default=0.01, help="fraction of every axis' setpoint frames lost")
+    parser.add_argument("--cases", default="all", help="all, or the cases whose names contain one of these (comma list)")
+    args = parser.parse_args()
+    chosen = [name for name in CASES if args.cases == "all" or any(pick in name for pick in args.cases.split(","))]
+    print(f"{len(chosen)} cases of {args.seconds:g} s, four axes, {args.loss:.1%} frame loss; "
+          f"load average before: {os.getloadavg()[0]:.2f}")
+    print(f"{'case':24s} {'time_s':>7s} {'under':>5s} {'lowest':>8s} {'jit_max':>8s} {'gap_ms':>7s} {'missed':>6s}"
+          f" {'lost':>5s} {'healed':>6s} {'final':>5s} {'gc_ms':>6s}  stopped_by")
+    with tempfile.TemporaryDirectory() as directory:
+        for name in chosen:
+            print(line(name, run_case(name, args.seconds, args.loss, Path(directory))), flush=True)
+    print(f"load average after: {os.getloadavg()[0]:.2f}  (lowest: setpoints left in the buffers at the worst "
+          "moment; jit_max: SYNC lateness, ms; gap_ms: longest gap between top-ups; final: worst axis, increments)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+"""The simulated rig in its own process (`axisrig sim --serve`), the host in this one, over loopback.
+
+Issue 12, Must show 4: a stream on four axes from another process, real time, 0 underruns
+(CI: 1.5 s of motion; bench/stream_margin.py measures 10 s and 60 s). The rig file differs
+from the in-process one only in its bus section, the line the server prints first.
+"""
+from __future__ import annotations
+
+import json
+import queue
+import signal
+import subprocess
+import sys
+import threading
+
+import canopen
+import pytest
+import yaml
+
+from axisrig.cli import main
+from drives.config import load_config, parse_config
+from drives.errors import ConfigError
+from drives.rig import Rig
+from drives.stream import StreamOptions
+from drives.trajectory_file import join
+from planner import State, plan
+
+START_TIMEOUT_S = 120.0   # imports and the simulation's compiled kernel on a busy CI machine
+STREAM_S = 1.5            # of motion, to 0.2 rad and back
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    """(process, its first line parsed) of `axisrig sim --serve --port 0`; SIGTERM afterwards.
+
+    Its rig file asks for the nominal physics (sim profile ideal), as the in-process stream tests do.
+    """
+    sim_file = rig_file(tmp_path_factory.mktemp("served"), {"interface": "virtual", "channel": "unused"},
+                        sim={"profile": "ideal"})
+    process = subprocess.Popen([sys.executable, "-m", "axisrig.cli", "sim", "--serve", "--port", "0",
+                                "--config", str(sim_file)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: lines.put(process.stdout.readline()), daemon=True).start()
+    try:
+        first = lines.get(timeout=START_TIMEOUT_S)
+    except queue.Empty:
+        process.kill()
+        raise AssertionError("axisrig sim --serve printed nothing") from None
+    yield process, json.loads(first)
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=30)
+
+
+def rig_file(tmp_path, bus: dict, sim: dict | None = None):
+    """The IRB 340 rig file of drives/rig.example.yaml with only its bus (and sim) section replaced."""
+    data = yaml.safe_load(open("drives/rig.example.yaml"))
+    data["bus"] = bus
+    if sim is not None:
+        data["sim"] = sim
+    path = tmp_path / "rig.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_the_first_line_is_the_bus_section_that_reaches_the_server(served):
+    _, first = served
+    bus = first["bus"]
+    assert set(first) == {"bus"}
+    assert bus["interface"] == "remote" and bus["channel"].startswith("ws://127.0.0.1:")
+    assert parse_config({"bus": bus, "axes": [{"node_id": 1}]}).bus.channel == bus["channel"]
+
+
+def test_a_plain_canopen_master_reads_every_drive(served):
+    _, first = served
+    network = canopen.Network()
+    network.connect(interface="remote", channel=first["bus"]["channel"])
+    try:
+        gears = [network.add_node(node, "drives/axisrig_drive.eds").sdo[0x6091][1].raw for node in (1, 2, 3, 4)]
+    finally:
+        network.disconnect()
+    assert gears == [33, 33, 33, 33]
+
+
+def test_drives_scan_in_another_process_lists_the_four_nodes(served, tmp_path, capsys):
+    _, first = served
+    assert main(["drives", "scan", "--config", str(rig_file(tmp_path, first["bus"]))]) == 0
+    rows = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert rows == ["1", "2", "3", "4"]
+
+
+def test_four_axes_stream_across_processes_in_real_time_without_underrun(served, tmp_path):
+    _, first = served
+    config = load_config(rig_file(tmp_path, first["bus"]))
+    with Rig.open(config) as rig:
+        assert rig.realtime                     # a served bus is real time, as a real one
+        moves = {}
+        for node in config.node_ids:
+            axis = config.axis(node)
+            there = plan(State(0.0), State(0.2), axis.planner_limits, axis.model)
+            back = plan(State(0.2), State(0.0), axis.planner_limits, axis.model)
+            trips = [there, back]
+            while sum(move.duration_s for move in trips) < STREAM_S:
+                trips += [there, back]
+            moves[node] = join(trips)
+        result = rig.stream(moves, StreamOptions(trace_signals=None, log=lambda line: None))
+    summary = result.summary()
+    assert summary["stopped_by"] is None
+    assert summary["realtime"] and summary["duration_s"] >= STREAM_S
+    assert summary["underruns"] == 0 and summary["lost_setpoints"] == 0
+    assert 0 < summary["lowest_buffer_level"] <= summary["buffer"]["target_setpoints"]
+
+
+def test_sigterm_stops_the_server_cleanly(served):
+    process, _ = served
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=30) == 0
+    assert "served" in process.stderr.read().splitlines()[-1]
+
+
+@pytest.mark.parametrize("bus, field", [
+    ({"interface": "remote", "channel": "127.0.0.1:54701"}, "config.bus.channel"),
+    ({"interface": "remote", "channel": "ws://127.0.0.1/"}, "config.bus.channel"),
+    ({"interface": "canbus-over-pigeon"}, "config.bus.interface"),
+])
+def test_a_bus_section_python_can_cannot_open_is_refused_by_name(bus, field):
+    with pytest.raises(ConfigError) as refused:
+        parse_config({"bus": bus, "axes": [{"node_id": 1}]})
+    assert refused.value.field == field
