@@ -9,7 +9,6 @@ import contextlib
 import functools
 import logging
 import sys
-import time
 
 import yaml
 
@@ -17,6 +16,7 @@ from drives.config import default_config, load_config
 from drives.errors import DrivesError
 from drives.parameters import ParameterTable
 from drives.rig import Rig
+from drives.scan import scan_bound_s, scan_nodes
 
 
 def register(subparsers) -> None:
@@ -89,9 +89,7 @@ def bus_errors(run):
 def run_scan(args) -> int:
     config = rig_config(args)
     with open_rig(args, config, start=False) as rig:
-        rig.network.scanner.search()
-        time.sleep(config.timeouts.sdo_s)   # the answers to the 127 SDO requests
-        found = sorted(set(rig.network.scanner.nodes))
+        found = scan_nodes(rig.network, config.node_ids, scan_bound_s(config.timeouts.sdo_s, config.bus.bitrate))
         print("node  name        device type  product     revision    device")
         for node in found:
             drive = rig.drives.get(node)

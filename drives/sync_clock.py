@@ -133,18 +133,23 @@ class RealtimeSync(_SyncProducer):
                 late = now - deadline
                 # Woken a whole period late or more: those deadlines are gone (the drives'
                 # clocks did not wait); send for the latest one now.
-                skipped = int(late // self.period_s)
-                self.missed += skipped
-                k += skipped
+                k += self.count_lateness(late)
                 wall = time.time()   # before sending: any answer to this SYNC is stamped later
                 self.network.send_message(SYNC_COB_ID, b"")
                 self.count += 1
                 self._sent_at.append((self.count, now, wall))
                 if self._lateness is not None:
                     self._lateness.append(late)
-                if late - skipped * self.period_s > 0.5 * self.period_s:
-                    self.late += 1
             k += 1
+
+    def count_lateness(self, late_s: float) -> int:
+        """Count one SYNC sent late_s (s) after its deadline: each whole period is a missed SYNC,
+        more than half a period beyond them a late one. Returns the missed SYNCs (deadlines skipped)."""
+        skipped = int(late_s // self.period_s)
+        self.missed += skipped
+        if late_s - skipped * self.period_s > 0.5 * self.period_s:
+            self.late += 1
+        return skipped
 
     def begin_measure(self) -> None:
         """Start recording the lateness of every SYNC; counters of missed and late SYNCs restart."""

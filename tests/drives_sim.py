@@ -2,15 +2,19 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import os
 
 from sim_bus import SimRig
 
-from drives.config import default_config
+from drives.config import Timeouts, default_config
 from drives.rig import Rig
 
 _channels = itertools.count()
+# As tests/test_ident_rig.py's: the simulated drives answer from a thread of this process, which two
+# shared, loaded cores may hold back for seconds; a wait that ends on a timeout is asked for explicitly.
+SIM_TIMEOUTS = Timeouts(sdo_s=5.0, state_change_s=5.0, monitor_s=10.0)
 
 
 def unique_channel(name: str) -> str:
@@ -21,9 +25,20 @@ def unique_channel(name: str) -> str:
 def sim_and_rig(name: str, node_ids=(1, 2, 3, 4), sim_config=None, config=None):
     """(SimRig, Rig) on a fresh channel; the rig's config defaults to the IRB 340 rig, the sim to its ideal profile."""
     channel = unique_channel(name)
-    config = config or default_config(node_ids=node_ids, channel=channel)
+    config = config or dataclasses.replace(default_config(node_ids=node_ids, channel=channel), timeouts=SIM_TIMEOUTS)
     # the drive tests run on the nominal physics (sim_bus' ideal profile) unless they ask otherwise
     sim_config = {"profile": "ideal", **(sim_config or {})}
     with SimRig(channel=channel, node_ids=list(node_ids), config=sim_config, lockstep=True) as sim:
         with Rig.open(config) as rig:
             yield sim, rig
+
+
+def at_progress(count, action):
+    """An on_progress callback that runs `action` once, at the `count`-th report set."""
+    calls = []
+
+    def on_progress(fraction):
+        calls.append(fraction)
+        if len(calls) == count:
+            action()
+    return on_progress

@@ -1,17 +1,19 @@
 """Safe stops (issue 4, Must show 4): the host stops sending, a drive faults, SIGINT, a silent node."""
+import dataclasses
 import os
 import signal
-import time
 
+import can
 import numpy as np
 import pytest
+from canopen.sdo.client import SdoClient
 
-from drives.config import default_config
+from drives.config import Timeouts, default_config
 from drives.errors import DriveFault, NodeNotResponding
 from drives.rig import Rig
 from drives.stream import StreamOptions
 from planner import State, plan
-from tests.drives_sim import sim_and_rig, unique_channel
+from tests.drives_sim import SIM_TIMEOUTS, at_progress, sim_and_rig, unique_channel
 from sim_bus import SimRig
 
 QUIET = dict(log=lambda line: None)
@@ -21,17 +23,6 @@ STOPPED = {"SWITCH ON DISABLED", "FAULT"}
 def moves(rig, amplitude=0.5):
     return {n: plan(State(0.0), State(amplitude), rig.config.axis(n).planner_limits, rig.config.axis(n).model)
             for n in rig.config.node_ids}
-
-
-def at_progress(count, action):
-    """An on_progress callback that runs `action` once, at the `count`-th report set."""
-    calls = []
-
-    def on_progress(fraction):
-        calls.append(fraction)
-        if len(calls) == count:
-            action()
-    return on_progress
 
 
 def test_host_stops_sending_mid_move_and_the_drive_quick_stops_within_its_cycles():
@@ -87,21 +78,41 @@ def test_sigint_quick_stops_and_disables_every_axis_and_keeps_the_recording(tmp_
 
 
 def test_a_node_that_does_not_answer_is_named_at_start_up():
+    """The start-up asks node 2 its device type, gets no answer and gives up after canopen's one retry:
+    counted on the bus (two requests to 0x602), not on the clock. It would fail if the start-up retried
+    on, and not end at all if it waited for ever."""
     channel = unique_channel("absent")
-    with SimRig(channel=channel, node_ids=[1], lockstep=True):
-        started = time.monotonic()
+    config = dataclasses.replace(default_config(node_ids=(1, 2), channel=channel), timeouts=SIM_TIMEOUTS)
+    with SimRig(channel=channel, node_ids=[1], lockstep=True), can.Bus(interface="virtual", channel=channel) as bus:
         with pytest.raises(NodeNotResponding, match="node 2 did not answer") as error:
-            Rig.open(default_config(node_ids=(1, 2), channel=channel))
+            Rig.open(config)
+        requests = sum(1 for message in iter(lambda: bus.recv(timeout=0.0), None)
+                       if message.arbitration_id == 0x600 + 2)
     assert error.value.node_id == 2
-    assert time.monotonic() - started < 5.0
+    assert requests == 1 + SdoClient.MAX_RETRIES
 
 
 def test_a_node_that_goes_silent_mid_stream_is_named_without_a_hang():
+    """Node 2 goes bus-off at the second report set; the host begins stopping within two report periods
+    of bus time (the SYNCs it sent after the injection: it paces itself on the reports, so it cannot run on
+    without node 2's), names node 2 and stops node 1. Counted in SYNCs, not on the clock: a host that
+    did not pace itself, or waited on, would have sent more before it stopped."""
     with sim_and_rig("silent", node_ids=(1, 2)) as (sim, rig):
-        started = time.monotonic()
+        # each request to the silent node ends on its SDO timeout; the product's default keeps that short
+        rig.drive(2).node.sdo.RESPONSE_TIMEOUT = Timeouts.sdo_s
+        injected_at, stopping_at = [], []
+        quick_stop_all = rig.quick_stop_all
+
+        def go_silent():
+            injected_at.append(rig.sync.count)
+            sim.inject_bus_off(2, 5.0)
+
+        def stopping():
+            stopping_at.append(rig.sync.count)
+            return quick_stop_all()
+        rig.quick_stop_all = stopping
         with pytest.raises(NodeNotResponding, match="node 2") as error:
-            rig.stream(moves(rig), StreamOptions(trace_signals=None,
-                                                 on_progress=at_progress(2, lambda: sim.inject_bus_off(2, 5.0)), **QUIET))
-        assert time.monotonic() - started < 15.0
+            rig.stream(moves(rig), StreamOptions(trace_signals=None, on_progress=at_progress(2, go_silent), **QUIET))
         assert sim.truth(1).state in STOPPED
     assert error.value.node_id == 2
+    assert 0 <= stopping_at[0] - injected_at[0] <= 2 * rig.config.monitor_every_syncs

@@ -39,7 +39,10 @@ def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_te
 
 
 def test_four_axes_for_60_s_of_motion_in_lockstep():
-    """60 s of back-and-forth moves on all four axes: nothing missed, late or underrun; bus load <= 80 %."""
+    """60 s of back-and-forth moves on all four axes: nothing underrun or lost; bus load <= 80 %.
+
+    Missed and late SYNC cycles are not asserted here: in lockstep the SYNC waits for the host, so
+    there are none by construction (tests/test_drives_realtime.py makes them in real time)."""
     with sim_and_rig("sixty") as (sim, rig):
         trajectories = {}
         for node in rig.config.node_ids:
@@ -54,7 +57,7 @@ def test_four_axes_for_60_s_of_motion_in_lockstep():
     assert min(t.duration_s for t in trajectories.values()) >= 60.0
     assert result.stopped_by is None
     assert result.cycles == longest + longest % 2
-    assert (result.missed_cycles, result.late_cycles, result.underruns, result.lost_setpoints) == (0, 0, 0, 0)
+    assert (result.underruns, result.lost_setpoints) == (0, 0)
     assert result.bus_load <= 80.0
     # a report set every 50 SYNCs (40 ms) from every axis, the drives' buffers as the host counted them
     assert len(result.reports) >= 4 * int(60.0 / 0.04)
