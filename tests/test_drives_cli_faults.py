@@ -2,8 +2,6 @@
 unhealable ones exit 1 naming why, bad input exits 2 with one line."""
 import json
 
-import pytest
-
 from axisrig.cli import main
 from tests.drives_sim import unique_channel
 
@@ -38,13 +36,11 @@ def test_cli_drive_reset_mid_stream_exits_1_naming_it(tmp_path, capsys):
     assert err.splitlines()[-1].startswith("axisrig: stream stopped by node 1: reset")
 
 
-@pytest.mark.parametrize("argv, line", [
-    (["--buffer", "0"], "axisrig: --buffer = 0: must be >= 4 setpoints (two frames)"),
-])
-def test_cli_buffer_below_two_frames_exits_2_with_one_line(capsys, argv, line):
-    assert main(["stream", "--sim", "--axis", "1", "--to", "0.05", *argv]) == 2
+def test_cli_buffer_below_two_frames_exits_2_with_one_line(capsys):
+    assert main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--buffer", "0"]) == 2
     captured = capsys.readouterr()
-    assert captured.err.splitlines() == [line] and captured.out == ""
+    assert captured.err.splitlines() == ["axisrig: --buffer = 0: must be >= 4 setpoints (two frames)"]
+    assert captured.out == ""
 
 
 def test_cli_bad_fault_entry_exits_2_with_one_line(tmp_path, capsys):

@@ -18,9 +18,12 @@ STOPPED = {"SWITCH ON DISABLED", "FAULT"}
 REPORT_PERIOD_S = 0.04      # monitor_every_syncs 50 x 0.8 ms: how often the host hears from every drive
 
 
-def stream(faults, tmp_path, nodes=(1, 2, 3, 4), to=0.3):
-    """Stream 0 -> `to` rad on `nodes` with `faults` in the sim section; (result, truths, events, monitor rows)."""
+def stream(faults, tmp_path, nodes=(1, 2, 3, 4), to=0.3, inject=None):
+    """Stream 0 -> `to` rad on `nodes` with `faults` in the sim section (and `inject(sim)` first);
+    (result, truths, events, monitor rows)."""
     with sim_and_rig("matrix", node_ids=nodes, sim_config={"faults": faults}) as (sim, rig):
+        if inject is not None:
+            inject(sim)
         moves = {n: plan(State(0.0), State(to), rig.config.axis(n).planner_limits, rig.config.axis(n).model)
                  for n in nodes}
         result = rig.stream(moves, StreamOptions(record_dir=tmp_path, **QUIET))
@@ -59,7 +62,7 @@ def loss(node, **fields):
 
 def test_one_percent_loss_on_one_axis_is_healed_and_the_axis_ends_on_its_target(tmp_path):
     """The issue's case: 1 % of the frames to axis 1 lost, 0 -> 0.3 rad. Before: 4 lost, 1101 increments off, exit 0."""
-    result, _, events, _ = stream([loss(1, rate=0.01)], tmp_path, nodes=(1,))
+    result, _, events, _ = stream([], tmp_path, nodes=(1,), inject=lambda sim: sim.set_frame_loss(1, 0.01))
     assert result.lost_setpoints == 4                               # two frames of the 228
     assert result.healed_setpoints == 4
     assert_healed_on_target(result)
