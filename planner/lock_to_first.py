@@ -99,6 +99,12 @@ def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_tab
         # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.
         rows = candidates(search, n, problem, rest_finish, not every_side, every_side)
         above, below = closest_pair(rows, finish[0])
+        if above < 0 and not every_side:
+            # The search's early-stopped scan of the other side may hold a patch on the near side
+            # of the finish (`search.falls_short`): with the finish side's it brackets the finish
+            # as well, without a complete scan of both sides.
+            rows = np.concatenate((rows, kept_rows(search, n, -direction(problem))))
+            above, below = closest_pair(rows, finish[0])
         if above >= 0:
             u, patch_index = blend(rows[above], rows[below], held_controls(n, rows[above], search),
                                    held_controls(n, rows[below], search), finish[0])
@@ -142,13 +148,28 @@ def candidates(search, n, problem, rest_finish, first_found, every_side):
             kept, hi, lo = cached_scan(search, count, side, FIRST_FOUND)
         if not kept:
             hi, lo = patches(search, count, side, 0, problem)
-        for table in (hi, lo):
-            for i in range(table.shape[0]):
-                if np.isfinite(table[i, 0]):
-                    rows[found, 0] = count
-                    rows[found, 1:] = table[i]
-                    found += 1
+        found = _add_rows(rows, found, count, hi, lo)
     return rows[:found]
+
+
+@njit(cache=True)
+def kept_rows(search, n, side):
+    """Rows [count, patch...] of the search's early-stopped scan of n samples on side (none if not kept)."""
+    rows = np.empty((2 * COMBINATIONS, 1 + PATCH_FIELDS))
+    kept, hi, lo = cached_scan(search, n, side, FIRST_FOUND)
+    return rows[:_add_rows(rows, 0, n, hi, lo)] if kept else rows[:0]
+
+
+@njit(cache=True, inline="always")
+def _add_rows(rows, found, count, hi, lo):
+    """rows[found:] filled with the patches of hi and lo (count samples); the new number of rows."""
+    for table in (hi, lo):
+        for i in range(table.shape[0]):
+            if np.isfinite(table[i, 0]):
+                rows[found, 0] = count
+                rows[found, 1:] = table[i]
+                found += 1
+    return found
 
 
 @njit(cache=True)

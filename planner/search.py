@@ -293,11 +293,13 @@ def first_intersection(problem, rest_finish, bound):
     continuous optimum; 0 when there is none); the search starts there
     (module docstring, "Where the search starts").
 
-    Rest finish: whether the finish's side reaches the finish is monotone in n
-    (one can wait at the finish), so from a lower bound the search jumps by the
-    estimated shortfall over the top speed, checks one sample back and bisects
-    if needed. Otherwise the counts are scanned upward from the distance over
-    the top speed (they may have gaps).
+    Rest finish or rest start: whether the finish's side reaches the finish is
+    monotone in n (one can wait at the finish, or at the start before moving),
+    so from a lower bound the search jumps by the estimated shortfall over the
+    top speed, checks one sample back and bisects if needed; from the least count
+    that reaches, the first that also falls short is the least of all (any count
+    between that did both would connect start and finish). Otherwise the counts
+    are scanned upward from the bound (they may have gaps).
     """
     x0, finish, h, limits = problem.x0, problem.finish, problem.h, problem.limits
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
@@ -307,7 +309,7 @@ def first_intersection(problem, rest_finish, bound):
     # Room for a little more than the bound: the answer mostly lies there, and paths cost per
     # sample. ruckig's bound is mostly the answer itself (module docstring); the others are looser.
     search = new_search(low + (low // 16 if bound > 0 else low // 4) + MIN_LENGTH)
-    if not rest_finish:
+    if not (rest_finish or at_rest(x0, problem)):
         for n in range(low, MAX_SAMPLES):
             search = sized(search, n, problem)
             if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
@@ -335,7 +337,7 @@ def first_intersection(problem, rest_finish, bound):
                 high = mid
             else:
                 short = mid
-    while not falls_short(search, high, True, problem):
+    while not falls_short(search, high, rest_finish, problem):
         high += 1
         if high > MAX_SAMPLES:
             return -1, search

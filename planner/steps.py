@@ -36,6 +36,9 @@ IMPLICIT_ITERATIONS = 3
 # A path within this much (of each range) of the velocity limit at zero acceleration has landed
 # on it: the torque, a sum of thousands of u h, is zero only to rounding.
 CRUISE_ROUNDING = 1e-12
+# A landed velocity this close to the limit is put on it: over a cruise of seconds the
+# difference moves the position by ~1e-14 rad, far below the finish's rounding tolerance.
+CRUISE_SNAP = 1e-14
 
 
 @njit(cache=True, inline="always")
@@ -287,6 +290,10 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
             u = -(tau + c) * (1.0 / h)
             theta, omega, _ = zoh_step(theta, omega, tau, u, h, k, c)
             tau = -c
+            if abs(omega - w_hi) <= CRUISE_SNAP * (w_hi - w_lo):
+                # on the limit itself: paths that cruise at one velocity are compared exactly
+                # (`patches.best_patches` skips their repeated patches)
+                omega = w_hi
             states[i + 1, 0] = m * theta
             states[i + 1, 1] = su * omega
             states[i + 1, 2] = m * tau
