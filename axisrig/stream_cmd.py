@@ -201,9 +201,10 @@ def run(args) -> int:
 def _print_summary(result, out: Path) -> None:
     s = result.summary()
     print(f"{s['cycles']} cycles ({s['duration_s']:.3f} s), missed {s['missed_cycles']}, late {s['late_cycles']}, "
-          f"underruns {s['underruns']}, lost setpoints {s['lost_setpoints']}")
+          f"underruns {s['underruns']}, lost setpoints {s['lost_setpoints']}, healed {s['healed_setpoints']}")
     print(f"following error: max {s['max_following_error_rad'] * 1e3:.4f} mrad, rms {s['rms_following_error_rad'] * 1e3:.4f} mrad")
-    print(f"final position error (increments): {s['final_position_error_increments']}; "
+    print(f"final position error (increments): {s['final_position_error_increments']}, "
+          f"{'on target' if s['on_target'] else 'NOT on target'}; "
           f"stopped: {s['stopped_by'] or 'no, the move ended'}")
     for node, line in s.get("model", {}).items():
         print(f"model, axis {node}: {line}")
