@@ -49,7 +49,8 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
     truth = {}
     for node, plant in plants.items():
         def friction(theta, omega, plant=plant):
-            return np.sign(omega) * plant.coulomb(theta) + plant.viscous_nm_per_rad_s * omega
+            # what a constant-speed run needs: friction against the motion, less the external torque
+            return np.sign(omega) * plant.coulomb(theta) + plant.viscous_nm_per_rad_s * omega - plant.tau_ext(theta)
         truth[node] = {"inertia_kg_m2": plant.inertia_kg_m2,
                        "poles": sorted([-plant.current_pole_1_rad_s, -plant.current_pole_2_rad_s]),
                        "zeros": [-plant.current_zero_rad_s], "friction": friction}
@@ -123,6 +124,9 @@ def summary_lines(result: dict) -> list[str]:
                       f"{100 * truth['friction_relative_error']:.1f} % of its amplitude") if truth else ""
             lines.append(f"  friction map {len(f['speeds_rad_s'])} speeds x {len(f['theta_rad'])} bins, "
                          f"+- {f['standard_error_nm']:.2g} Nm per bin{beside}")
+        p = entry.get("pendulum")
+        if p:
+            lines.append(f"  free swing: omega_e {p['omega_e']:.5g} rad/s, I_pivot {p['I_pivot']:.5g} kg m^2")
     check = result.get("check")
     if check:
         peak = check["peak_following_error_rad"]
