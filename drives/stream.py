@@ -6,12 +6,17 @@ prefill the buffers to the target depth, start every axis on the same SYNC
 (RPDO3), then per SYNC one frame of two setpoints per axis, more to catch up.
 The host counts what it sent and what the drives consumed (lockstep: 2 per SYNC;
 real time: the drives' own 0.4 ms clock since the start SYNC) and checks it
-against the TPDO reports every 50th SYNC. After the move it uploads the drives'
-traces: the full-rate actual values.
+against the TPDO reports every 50th SYNC. Behind the frames, every report
+period and after the last, goes an anchor per axis (RPDO4: after this many
+setpoints, this absolute target): a drive that lost or got repeated frames makes
+them good on it, so a lost frame is no offset. After the move every axis must be
+in position (within 1 increment of the planned end), then it uploads the
+drives' traces: the full-rate actual values.
 
-Stops: a fault or EMCY of any drive, a node whose reports stop coming, or
-SIGINT quick-stops and disables every axis; what was recorded is kept
-(the monitoring CSV is written as it comes, the traces are uploaded after the stop).
+Stops: a fault or EMCY of any drive, a drive's reset (boot-up) or lost heartbeat,
+a node whose reports stop coming, a lost start, an axis that ends off target, or
+SIGINT quick-stops and disables every axis; what was recorded is kept (monitor.csv
+and events.csv are written as they come, the traces are uploaded after the stop).
 """
 from __future__ import annotations
 
