@@ -123,7 +123,7 @@ def test_an_error_passive_node_is_reported_and_the_stream_goes_on(tmp_path):
     ({"kind": "corrupt_setpoint", "node": 2, "at_s": 0.08, "delta_increments": 30000},
      "node 2: setpoint refused: beyond the drive's reference limits (EMCY 0x8612)"),
     ({"kind": "sync_stall", "at_s": 0.08, "syncs": 60}, "SYNC loss"),
-])
+], ids=["bus_off", "reset", "corrupt_setpoint", "sync_stall"])
 def test_a_fault_that_cannot_be_healed_stops_every_axis_within_two_report_periods(tmp_path, fault, reason):
     result, truths, events, monitor = stream([fault], tmp_path)
     assert_all_stopped(result, truths, events, reason)
