@@ -6,13 +6,14 @@ bus) and `--sim` (start the simulated drives of sim_bus in-process first).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import logging
 import sys
 
 import yaml
 
-from drives.config import default_config, load_config
+from drives.config import Timeouts, default_config, load_config
 from drives.errors import DrivesError
 from drives.parameters import ParameterTable
 from drives.rig import Rig
@@ -47,9 +48,24 @@ def rig_config(args):
     return load_config(args.config) if args.config else default_config()
 
 
+# --sim: the drives are threads of this process and answer when the host's scheduler lets them (seconds,
+# on a loaded machine), not within a drive's firmware time, so every wait on them is at least this long.
+IN_PROCESS_SIM_TIMEOUTS = Timeouts(sdo_s=5.0, state_change_s=5.0, monitor_s=10.0)
+
+
+def with_in_process_timeouts(config):
+    """config with each timeout raised to IN_PROCESS_SIM_TIMEOUTS' where it is shorter."""
+    floor = IN_PROCESS_SIM_TIMEOUTS
+    t = config.timeouts
+    return dataclasses.replace(config, timeouts=Timeouts(max(t.sdo_s, floor.sdo_s),
+                                                         max(t.state_change_s, floor.state_change_s),
+                                                         max(t.monitor_s, floor.monitor_s)))
+
+
 @contextlib.contextmanager
 def open_rig(args, config, realtime: bool = False, start: bool = True):
-    """The rig of `config`, behind the simulated drives if --sim (lockstep unless `realtime`)."""
+    """The rig of `config`, behind the simulated drives if --sim (lockstep unless `realtime`;
+    the waits on them at least IN_PROCESS_SIM_TIMEOUTS)."""
     # canopen logs an SDO timeout before drives raises it as NodeNotResponding: one line is enough
     logging.getLogger("canopen").setLevel(logging.CRITICAL)
     with contextlib.ExitStack() as stack:
@@ -61,6 +77,7 @@ def open_rig(args, config, realtime: bool = False, start: bool = True):
                 raise ConfigError("config.bus.interface", config.bus.interface, "--sim needs the virtual bus")
             stack.enter_context(SimRig(channel=config.bus.channel, node_ids=config.node_ids,
                                        config=_sim_section(args.config), lockstep=not realtime))
+            config = with_in_process_timeouts(config)
         yield stack.enter_context(Rig.open(config, realtime=realtime or not args.sim, start=start))
 
 
@@ -89,7 +106,7 @@ def bus_errors(run):
 def run_scan(args) -> int:
     config = rig_config(args)
     with open_rig(args, config, start=False) as rig:
-        found = scan_nodes(rig.network, config.node_ids, scan_bound_s(config.timeouts.sdo_s, config.bus.bitrate))
+        found = scan_nodes(rig.network, config.node_ids, scan_bound_s(rig.config.timeouts.sdo_s, config.bus.bitrate))
         print("node  name        device type  product     revision    device")
         for node in found:
             drive = rig.drives.get(node)

@@ -8,13 +8,14 @@ import os
 
 from sim_bus import SimRig
 
-from drives.config import Timeouts, default_config
+from axisrig.drives_cmd import IN_PROCESS_SIM_TIMEOUTS
+from drives.config import default_config
 from drives.rig import Rig
 
 _channels = itertools.count()
-# As tests/test_ident_rig.py's: the simulated drives answer from a thread of this process, which two
-# shared, loaded cores may hold back for seconds; a wait that ends on a timeout is asked for explicitly.
-SIM_TIMEOUTS = Timeouts(sdo_s=5.0, state_change_s=5.0, monitor_s=10.0)
+# As `axisrig ... --sim` and tests/test_ident_rig.py: the simulated drives answer from a thread of this
+# process, which two shared, loaded cores may hold back for seconds.
+SIM_TIMEOUTS = IN_PROCESS_SIM_TIMEOUTS
 
 
 def unique_channel(name: str) -> str:
