@@ -128,7 +128,8 @@ class SimRig:
                 # later one: the SYNCs of a late stretch stay between the cycles they came between.
                 self._take_sent_before(time.time() - (now - next_cycle))
                 self._guarded(self._run_cycles, {node: 1 for node in self.drives})
-                self._guarded(self._timed_faults_due, None)
+                if self._timed:
+                    self._guarded(self._timed_faults_due, None)
                 next_cycle += pl.CYCLE_S
                 if now - next_cycle > CATCH_UP_LIMIT_S:   # a paused process: skip, and say so
                     self.overruns += 1
@@ -230,7 +231,8 @@ class SimRig:
         if self.lockstep and any(kind == "sync" for _, kind, _ in targets):
             # lockstep: every drive's clock advances with SYNC, on the bus or not
             self._run_cycles({node: drive.cycles_per_sync for node, drive in self.drives.items()})
-            self._timed_faults_due(None)
+            if self._timed:
+                self._timed_faults_due(None)
 
     def _run_cycles(self, cycles: dict[int, int]) -> None:
         """Run each node's given number of drive cycles, all axes together in the bank."""
