@@ -39,13 +39,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planner.duration_bound import least_samples
+from planner.duration_bound import least_samples, relaxed_samples
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
-from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
-                            problem_of, sized)
+from planner.search import (FIRST_FOUND, MAX_SAMPLES, NOT_YET, at_rest, cached_scan, direction, first_intersection,
+                            patches, problem_of, sized)
 from planner.steps import sampled, simulate
 from planner.varying import correct_end_within, refine_patch
 
+# Counts a scan from ruckig's bound tries before it looks for a better bound (it is off by 0 or 1
+# where it is tight, DESIGN.md).
+QUICK_COUNTS = 2
 # With varying dynamics the search's held parameters can misjudge N by a sample or two.
 VARYING_EXTRA_SAMPLES = 20
 
@@ -59,8 +62,15 @@ def lock_to_first(x0, finish, h, limits, table, varying):
     tau, u, k, c), or None when no sample count up to MAX_SAMPLES connects them.
     """
     if not varying:
-        bound = least_samples(x0, finish, h, limits, table[2][0], table[3][0])
-        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound)
+        k, c = table[2][0], table[3][0]
+        bound = least_samples(x0, finish, h, limits, k, c)
+        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound, QUICK_COUNTS)
+        if patch_index == NOT_YET:
+            # ruckig's bound was loose (the weaker of asymmetric jerk limits decides): on from the
+            # relaxations' bound, which keeps the asymmetry
+            relaxed = relaxed_samples(x0, finish, h, limits, k, c, bound + QUICK_COUNTS, MAX_SAMPLES)
+            start = bound + QUICK_COUNTS if relaxed is None else relaxed
+            rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, start, 0)
         return None if patch_index < 0 else (rows, patch_index)
     problem = problem_of(x0, finish, h, limits, *table)
     found, u = trivial_controls(problem)
@@ -81,19 +91,20 @@ def lock_to_first(x0, finish, h, limits, table, varying):
 
 
 @njit(cache=True)
-def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table, bound):
+def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table, bound, counts):
     """`lock_to_first` for constant dynamics, as one compiled call; patch index -1 when none is found.
 
-    bound: a sample count no trajectory beats (`duration_bound.least_samples`; 0: none known).
+    bound: a sample count no trajectory beats (`duration_bound.least_samples`; 0: none known);
+    counts > 0: give up a count-by-count scan after that many (patch index `search.NOT_YET`).
     """
     problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
     found, u = trivial_controls(problem)
     if found:
         return sampled(x0, u, h, theta0, dtheta, k_table, c_table), 0
     rest_finish = at_rest(finish, problem)
-    n, search = first_intersection(problem, rest_finish, bound)
+    n, search = first_intersection(problem, rest_finish, bound, counts)
     if n < 0:
-        return np.empty((7, 0)), -1
+        return np.empty((7, 0)), n
     for every_side in (False, True):
         # For a rest finish the patch that first reached the finish in n samples and those of
         # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.

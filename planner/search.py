@@ -40,8 +40,11 @@ the paths cost a step per sample. ruckig's bound lies 0 or 1 below the answer
 counts are scanned one by one upward (reach is not monotone there: the axis
 cannot wait at a moving finish), needs one or two counts, and a rest finish's
 jump search (`first_intersection`) checks the bound and lands. Without that
-bound (varying dynamics, or no answer from ruckig) a moving finish costs one
-scan per count between the top-speed bound and N.
+bound a moving finish costs one scan per count between the top-speed bound
+and N. ruckig's bound is loose where the weaker of asymmetric jerk limits
+decides (`duration_bound`): when the first counts from it fail, the search
+goes on from the closed-form relaxations' bound (`duration_bound.relaxed_samples`),
+which keep the asymmetry, and scans on from there.
 
 Time reversal. Run backward in time and mirrored, an axis with constant
 dynamics, no external torque and symmetric torque limits obeys the same
@@ -70,6 +73,7 @@ CACHE_SLOTS = 16
 MIN_LENGTH = 16  # samples of path allocated at least
 COMPLETE = 0
 FIRST_FOUND = 1
+NOT_YET = -2  # first_intersection gave up after the counts it was given
 
 Problem = namedtuple("Problem", "x0 finish h limits theta0 dtheta k_table c_table tol mirrored")
 Search = namedtuple("Search", "fwd fwd_u bwd bwd_u done scans")
@@ -286,12 +290,14 @@ def at_rest(x, problem):
 
 
 @njit(cache=True)
-def first_intersection(problem, rest_finish, bound):
+def first_intersection(problem, rest_finish, bound, counts=0):
     """(n, search): the least sample count whose patches bracket the finish position (n = -1: none).
 
     bound: a sample count no trajectory can beat (`duration_bound`, ruckig's
     continuous optimum; 0 when there is none); the search starts there
-    (module docstring, "Where the search starts").
+    (module docstring, "Where the search starts"). counts > 0: a search that
+    scans the counts one by one gives up after that many (n = NOT_YET), so that
+    the caller can look for a better bound.
 
     Rest finish or rest start: whether the finish's side reaches the finish is
     monotone in n (one can wait at the finish, or at the start before moving),
@@ -310,11 +316,11 @@ def first_intersection(problem, rest_finish, bound):
     # sample. ruckig's bound is mostly the answer itself (module docstring); the others are looser.
     search = new_search(low + (low // 16 if bound > 0 else low // 4) + MIN_LENGTH)
     if not (rest_finish or at_rest(x0, problem)):
-        for n in range(low, MAX_SAMPLES):
+        for n in range(low, low + counts if counts > 0 else MAX_SAMPLES):
             search = sized(search, n, problem)
             if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
                 return n, search
-        return -1, search
+        return NOT_YET if counts > 0 else -1, search
     # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
     reached, shortfall = reaches(search, low, True, problem)
     high = low

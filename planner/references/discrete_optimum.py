@@ -59,6 +59,7 @@ import numpy as np
 from scipy import sparse
 from scipy.optimize import linprog
 
+from planner.duration_bound import BOUND_SLACK, relaxed_samples
 from planner.errors import PlannerInputError
 from planner.references.reference_inputs import AxisState, LimitValues, as_limits, as_state, braking_velocity, is_recoverable
 
@@ -66,8 +67,6 @@ from planner.references.reference_inputs import AxisState, LimitValues, as_limit
 OMEGA_CHECK_FRACTIONS = (0.25, 0.5, 0.75)
 # HiGHS primal/dual feasibility tolerance on the scaled problem (all O(1)).
 LP_TOLERANCE = 1e-10
-# Relative slack for the lower bound and for "at rest", far above rounding, far below a sample.
-BOUND_SLACK = 1e-9
 # Rounds of omega cutting planes per LP before giving up (two or three suffice in practice).
 MAX_CUT_ROUNDS = 30
 
@@ -185,86 +184,18 @@ def _at_rest(state: AxisState, lim: LimitValues, c: float) -> bool:
     return abs(state.omega) <= BOUND_SLACK * lim.scale("w") and abs(state.tau + c) <= BOUND_SLACK * lim.scale("tau")
 
 
-def _max_displacement(T, v0, vf, a_up, a_down, v_top):
-    """Largest displacement (rad) in times T (s) from v0 to vf: accelerate at a_up > 0, cruise at most v_top, brake at a_down > 0."""
-    v_peak = np.minimum((T + v0 / a_up + vf / a_down) / (1.0 / a_up + 1.0 / a_down), v_top)
-    cruise = T - (v_peak - v0) / a_up - (v_peak - vf) / a_down
-    return (v_peak**2 - v0**2) / (2 * a_up) + (v_peak**2 - vf**2) / (2 * a_down) + v_peak * np.maximum(cruise, 0.0)
-
-
-def _double_integrator_possible(T, x0, v0, xf, vf, up, down, v_top, v_bottom):
-    """Per time T (s): can x'' in [-down, up] with x' in [-v_bottom, v_top] go from (x0, v0) to (xf, vf) in T?
-
-    Necessary and sufficient: T allows the velocity change, and xf - x0 lies
-    between the least and the largest displacement in T (pointwise bounds on
-    x' from both ends), up to a relative BOUND_SLACK.
-    """
-    t_velocity = (vf - v0) / up if vf > v0 else (v0 - vf) / down
-    d = xf - x0
-    d_max = _max_displacement(T, v0, vf, up, down, v_top)
-    d_min = -_max_displacement(T, -v0, -vf, down, up, v_bottom)
-    slack = BOUND_SLACK * (abs(d) + max(v_top, v_bottom) * T)
-    return (T >= t_velocity * (1 - BOUND_SLACK)) & (d_min - slack <= d) & (d <= d_max + slack)
-
-
-def _jerk_only_max_displacement(T, a0, da, b, up, down):
-    """Largest integral of (T - t) a(t) over [0, T] (rad/s * s) with a(0) = a0, a(T) = a0 + da, jerk in [-down, up].
-
-    b: the required integral of (T - t) jerk(t), i.e. omega_f - omega_0 - a0 T.
-    With s = T - t the objective is a0 T^2/2 + integral of s^2/2 jerk ds; the
-    maximiser is bang-bang, jerk = -down on one interval [s1, s2] of
-    time-to-go and up elsewhere (the weight s^2/2 minus a linear function of s
-    is a convex parabola). L = s2 - s1 follows from da, s1 + s2 from b.
-    Returns -inf where (da, b) cannot be met in T.
-    """
-    both = up + down
-    L = (up * T - da) / both
-    # Extremes of b for this L: the -down block at the end (s in [0, L]) or at the start.
-    b_hi = up * T**2 / 2 - both * L**2 / 2
-    b_lo = up * T**2 / 2 - both * (2 * T * L - L**2) / 2
-    slack = BOUND_SLACK * (np.abs(b) + up * T**2 + down * T**2)
-    possible = (L >= -BOUND_SLACK * T) & (L <= T * (1 + BOUND_SLACK)) & (b >= b_lo - slack) & (b <= b_hi + slack)
-    L = np.clip(L, 0.0, T)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        S = np.where(L > 0, (up * T**2 - 2 * b) / (both * L), L)
-    S = np.clip(S, L, 2 * T - L)
-    s1, s2 = (S - L) / 2, (S + L) / 2
-    value = a0 * T**2 / 2 + (up * s1**3 - down * (s2**3 - s1**3) + up * (T**3 - s2**3)) / 6
-    return np.where(possible, value, -np.inf)
-
-
-def _triple_integrator_possible(T, s: AxisState, f: AxisState, k: float, c: float, up: float, down: float):
-    """Per time T (s): can jerk k u in [-down, up] alone (no tau or omega limit) take s to f?"""
-    a0, af = k * (s.tau + c), k * (f.tau + c)
-    b = f.omega - s.omega - a0 * T
-    d = f.theta - s.theta - s.omega * T
-    d_max = _jerk_only_max_displacement(T, a0, af - a0, b, up, down)
-    d_min = -_jerk_only_max_displacement(T, -a0, a0 - af, -b, down, up)
-    slack = BOUND_SLACK * (np.abs(d) + np.abs(s.omega) * T + (abs(a0) + abs(af)) * T**2 + (up + down) * T**3)
-    return (d_min - slack <= d) & (d <= d_max + slack)
-
-
 def lower_bound_samples(start, finish, limits, k: float, c: float, h: float, n_max: int) -> int | None:
     """A sample count no feasible ZOH trajectory can beat (None: none up to n_max).
 
-    Two relaxations of the LP, each a double integrator: theta with
-    acceleration k (tau + c) in its limits and omega within its limits widened
-    by the outer-approximation margin k max|u| h^2 / 128 (no jerk limit); and
-    omega with jerk k u in its limits and acceleration k (tau + c) in its
-    limits (no position, no velocity limit); and theta with only the jerk
-    limit (no torque, no velocity limit).
+    The planner's closed-form relaxations (`planner.duration_bound.relaxed_samples`),
+    with omega's limits widened by the outer-approximation margin k max|u| h^2 / 128
+    of the LP's checkpoints.
     """
     s, f, lim = as_state(start), as_state(finish), as_limits(limits, c)
-    a_hi, a_lo = k * (lim.tau_max + c), -k * (lim.tau_min + c)
     margin = k * lim.scale("u") * h**2 / 128
-    n = np.arange(1, n_max + 1)
-    T = n * h
-    possible = _double_integrator_possible(T, s.theta, s.omega, f.theta, f.omega, a_hi, a_lo,
-                                           lim.w_max + margin, -lim.w_min + margin)
-    possible &= _double_integrator_possible(T, s.omega, k * (s.tau + c), f.omega, k * (f.tau + c),
-                                            k * lim.u_max, -k * lim.u_min, a_hi, a_lo)
-    possible &= _triple_integrator_possible(T, s, f, k, c, k * lim.u_max, -k * lim.u_min)
-    return int(n[possible][0]) if possible.any() else None
+    return relaxed_samples(np.array(s), np.array(f), h,
+                           np.array([lim.u_min, lim.u_max, lim.tau_min, lim.tau_max, lim.w_min, lim.w_max]),
+                           k, c, 1, n_max, margin)
 
 
 class _StepLP:
