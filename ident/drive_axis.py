@@ -103,6 +103,8 @@ class DriveAxis:
         result = self.rig.stream({self.node_id: Motion(np.asarray(theta_rad, float), np.asarray(tau_ff_nm, float))},
                                  options)
         outcome = result.axes[self.node_id]
+        if result.stopped_by == "SIGINT":    # the stream took the Ctrl-C; the experiment ends as interrupted
+            raise KeyboardInterrupt
         if result.stopped_by and not _only_settling(result, outcome, len(theta_rad) - 1):
             raise ExperimentConfigError(f"node {self.node_id}: the experiment's motion stopped: {result.stopped_by}")
         # The stream's trace starts one tick after the stream; t_s = 0 at its first cycle.

@@ -24,6 +24,7 @@ from drives.trajectory_file import join
 from ident.errors import ExperimentConfigError
 
 CHECK_SETTLE_S = 0.2
+AT_START_RAD = 1e-5     # an axis this close to the start is not moved there first
 
 
 @contextlib.contextmanager
@@ -68,9 +69,13 @@ def check_move(rig, identified_config, start_rad: float, to_rad: float) -> dict:
         axis = config.axis(node)
         return plan(State(here), State(there), axis.planner_limits, axis.model)
 
-    with _config(rig, identified_config):   # to the start, with the identified feedforward
-        rig.stream({n: planned(identified_config, n, _position(rig, n), start_rad) for n in nodes},
-                   StreamOptions(trace_signals=None, **quiet))
+    away = {n: here for n in nodes if abs((here := _position(rig, n)) - start_rad) > AT_START_RAD}
+    if away:
+        with _config(rig, identified_config):   # to the start, with the identified feedforward
+            result = rig.stream({n: planned(identified_config, n, here, start_rad) for n, here in away.items()},
+                                StreamOptions(trace_signals=None, **quiet))
+        if result.stopped_by == "SIGINT":
+            raise KeyboardInterrupt
     plans = {n: join([planned(identified_config, n, start_rad, to_rad),
                       planned(identified_config, n, to_rad, start_rad)]) for n in nodes}
     default = {n: Profile(m.theta, default_torque(m, identified_config.axis(n).model, rig.config.axis(n).model, n),
@@ -83,6 +88,8 @@ def check_move(rig, identified_config, start_rad: float, to_rad: float) -> dict:
             result = rig.stream(trajectories, StreamOptions(feedforward=feedforward,
                                                             model_feedforward=name == "identified",
                                                             trace_signals=(7,), **quiet))
+        if result.stopped_by == "SIGINT":
+            raise KeyboardInterrupt
         results[name] = {"max_following_error_rad": result.max_following_error_rad,
                          "per_axis": {str(n): a.max_following_error_rad for n, a in result.axes.items()},
                          "model": {str(n): line for n, line in result.models.items()},

@@ -76,7 +76,7 @@ def fundamental_inertia(t_s, tau_motor_nm, theta_rad, omega_rad_s: float, gear: 
     Over whole periods, tau = s sin(omega t + phase) + c cos(omega t + phase) + offset with the
     actual position's phase; I = -G s / (A omega^2). Unlike the per-sample ratio of Eq. 2.26 this
     is blind to the torque's harmonics (friction distorts the motion: a third harmonic of 1.5 % of
-    the fundamental biases the per-sample mean by about +1 %), to friction and viscous torque
+    the fundamental biases the per-sample mean by +0.8 %), to friction and viscous torque
     (in phase with the speed, the cos term) and to a constant torque.
     """
     t = np.asarray(t_s, dtype=float)

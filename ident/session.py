@@ -36,7 +36,7 @@ from ident.experiments import oscillation_experiment, prbs_experiment
 from ident.friction import averaged_over, friction_grid
 from ident.friction_session import run_map
 from ident.iv import fit_iv
-from ident.model_file import read_axis_model, update_axis_model, write_whole
+from ident.model_file import HEADER, read_axis_model, update_axis_model, write_whole
 from ident.pendulum_session import run_free_swing
 from ident.prbs_session import io_of
 from ident.recording import read_recording
@@ -90,11 +90,11 @@ def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     chosen = report["chosen"]
     paths = [Path(p) for p in report["records"]]
     (u1, y1, _), (u2, y2, _) = io_of(paths[0]), io_of(paths[1])
-    model = fit_iv(u1, y1, chosen["order"], u2, y2) if chosen["method"] == "iv" else None
+    model = fit_iv(u1, y1, chosen["order"], u2, y2)   # the chosen one is IV (fit_prbs), refitted for its covariance
     entry = next(m for m in report["models"] if (m["method"], m["order"]) == (chosen["method"], chosen["order"]))
     loop = {**entry["continuous"], "fit_percent": entry["tests"]["fit_percent"], "method": chosen["method"],
             "order": chosen["order"], "discrete": {"h": entry["h"], "a": entry["a"], "b": entry["b"]}}
-    if model is not None and "poles" in loop:
+    if "poles" in loop:
         loop.update(continuous_spread(model, settings.prbs.sample_time_s))
     models = [{"method": m["method"], "order": m["order"], "poles": m["continuous"].get("poles"),
                "fit_percent": m["tests"]["fit_percent"], "autocorr_pass_99": m["tests"]["autocorr_pass_99"],
@@ -118,9 +118,10 @@ def _oscillation(axis, settings: SessionSettings, out: Path, node: int) -> dict:
 
 def _friction(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     passes = run_map(axis, settings.friction, out)
-    grid = friction_grid([averaged_over(p.friction, FRICTION_WINDOW_S) for p in passes.values()])
-    figures.friction_figure({name: p.friction for name, p in passes.items()}, out / "friction_map.png",
-                            "Friction map: torque per 0.109 deg at two speeds, both ways")
+    maps = {name: averaged_over(p.friction, FRICTION_WINDOW_S) for name, p in passes.items()}
+    grid = friction_grid(list(maps.values()))
+    figures.friction_figure(maps, out / "friction_map.png",
+                            f"Friction map: torque per 0.109 deg, averaged over {FRICTION_WINDOW_S * 1e3:g} ms of motion")
     return {**grid.as_dict(), "standard_error_nm": float(np.sqrt(np.mean(grid.standard_error_nm() ** 2)))}
 
 
@@ -149,9 +150,9 @@ def write_models(state: SessionState, gears: dict) -> dict:
                                       "inertia": "oscillation torque's fundamental (Eq. 2.26), "
                                                  f"omega = {results['oscillation']['chosen_omega_rad_s']:.4g} rad/s",
                                       "friction": "constant-speed runs, both ways, two speeds"})
-        data = read_axis_model(path)
+        data = read_axis_model(path)   # the friction map is a grid over speeds, not ident friction's one run
         data["friction"] = friction
-        write_whole(path, path.read_text().splitlines(True)[0] + yaml.safe_dump(data, sort_keys=False))
+        write_whole(path, HEADER + yaml.safe_dump(data, sort_keys=False))
         written[node] = path
     return written
 
@@ -232,7 +233,8 @@ def check_summary(results: dict) -> dict:
             "identified_over_default": peak["identified"] / peak["default"],
             "identified_over_none": peak["identified"] / peak["none"],
             "per_axis": {name: r["per_axis"] for name, r in results.items()},
-            "models": {name: r["model"] for name, r in results.items()}}
+            "models": {name: r["model"] for name, r in results.items()},
+            "stopped_by": {name: r["stopped_by"] for name, r in results.items()}}
 
 
 def run_session(rig, config, rig_data: dict, settings: SessionSettings, out_dir: Path, base_dir: Path,
@@ -266,9 +268,9 @@ def run_session(rig, config, rig_data: dict, settings: SessionSettings, out_dir:
         raise
     finally:
         axes = summary_json(state, truth)
-        report = write_report(out_dir / "report.md", state.status, axes, state.check, state.taken, state.reused,
-                              rig_file, truth is not None)
+        report = out_dir / "report.md"
         result = {"status": state.status, "axes": axes, "rig_file": str(rig_file) if rig_file else None,
                   "report": str(report), "check": state.check}
         write_whole(out_dir / "session.json", json.dumps(result, indent=1) + "\n")
+        write_report(report, state.status, axes, state.check, state.taken, state.reused, rig_file, truth is not None)
     return result

@@ -37,12 +37,14 @@ class CheckMove:
 
 @dataclass(frozen=True)
 class SessionSettings:
-    """The thesis' experiments, shortened where the simulated rig shows it costs no accuracy
-    (1 s PRBS records, 6 periods per frequency, twice the thesis' low friction speed), so four
-    axes take well under two minutes of rig time; a rig file's `session:` section may lengthen them."""
+    """The thesis' experiments (three 2 s PRBS records, 10 periods per frequency); the friction runs
+    at twice the thesis' low speed (half the time; the map's error on the simulated rig goes from
+    about 8 to 10 % of its amplitude). Shorter PRBS records or fewer periods cost accuracy there:
+    1 s records let the cross-correlation test reject IV order 2 on two of four axes, 6 periods
+    put the small axis 4's inertia 2.5 % off. A rig file's `session:` section changes any of them."""
 
-    prbs: PrbsSettings = field(default_factory=lambda: PrbsSettings(samples=10000))
-    oscillation: OscillationSettings = field(default_factory=lambda: OscillationSettings(periods=6))
+    prbs: PrbsSettings = field(default_factory=PrbsSettings)
+    oscillation: OscillationSettings = field(default_factory=OscillationSettings)
     # both directions across -0.1..0.1 rad (the range the demo's moves stay in); a short run-up
     # (the loops settle in ~0.1 s, friction_session.RUN_UP_SETTLE_S) keeps the low-speed runs short
     friction: FrictionSettings = field(default_factory=lambda: FrictionSettings(

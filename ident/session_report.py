@@ -38,13 +38,16 @@ def _value_rows(node: str, entry: dict) -> list[str]:
         true_poles = sorted(truth.get("current_loop_poles", []), key=abs)
         for k, (pole, std) in enumerate(zip(sorted(loop["poles"], key=lambda p: abs(p) if isinstance(p, float)
                                                    else abs(complex(*p))), stds)):
-            true = true_poles[k] if k < len(true_poles) else None
+            true = true_poles[k] if len(true_poles) == len(loop["poles"]) else None
             error = None if true is None or not isinstance(pole, float) else pole / true - 1
             rows.append(f"| {node} | current-loop pole {k + 1} (rad/s) | {_g(pole)} | {_g(std, 2)} | {_g(true)} | "
                         f"{_percent(error)} |")
-        for k, zero in enumerate(loop.get("zeros") or []):
-            std = (loop.get("zeros_std_rad_s") or [None] * (k + 1))[k]
-            true = truth.get("current_loop_zeros", [None] * (k + 1))[k] if truth else None
+        zeros = loop.get("zeros") or []
+        stds = loop.get("zeros_std_rad_s") or []
+        true_zeros = truth.get("current_loop_zeros", [])
+        for k, zero in enumerate(zeros):
+            std = stds[k] if k < len(stds) else None
+            true = true_zeros[k] if k < len(true_zeros) and len(true_zeros) == len(zeros) else None
             rows.append(f"| {node} | current-loop zero {k + 1} (rad/s) | {_g(zero)} | {_g(std, 2)} | {_g(true)} | |")
         rows.append(f"| {node} | current-loop gain (1/s) | {_g(loop.get('gain'))} | {_g(loop.get('gain_std'), 2)} "
                     f"| | fit {loop.get('fit_percent', 0):.1f} % |")
@@ -88,6 +91,10 @@ def _check_lines(check: dict) -> list[str]:
     for name in ("none", "default", "identified"):
         cells = " | ".join(f"{check['per_axis'][name][n] * 1e3:.4f}" for n in nodes)
         lines.append(f"| {name} | {cells} | {peak[name] * 1e3:.4f} |")
+    stops = [f"{name}: {check['stopped_by'][name]}" for name in ("none", "default", "identified")
+             if check.get("stopped_by", {}).get(name)]
+    if stops:
+        lines += ["", "Stream stops (the peak covers what was streamed): " + "; ".join(stops)]
     lines += ["", f"Identified / default: {100 * check['identified_over_default']:.1f} % (must be <= 50 %); "
                   f"identified / none: {100 * check['identified_over_none']:.1f} % (must be <= 10 %).", "",
               "Models used:", ""]

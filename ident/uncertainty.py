@@ -64,7 +64,7 @@ def inertia_per_period(t_s, tau_nm, theta_rad, omega_rad_s: float, gear: float) 
     """
     t = np.asarray(t_s, dtype=float)
     period_s = 2 * np.pi / omega_rad_s
-    periods = int(np.floor((t[-1] - t[0]) / period_s + 1e-9))
+    periods = int(np.floor((t[-1] - t[0] + (t[1] - t[0])) / period_s + 1e-9))   # each sample stands for its interval
     if periods < 2:
         raise BadDataError(f"oscillation: {periods} whole period(s) traced; the standard error needs >= 2")
     values = []
