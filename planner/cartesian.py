@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 
 import robot as rb
+from robot import core as rb_core
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State
 from planner.steps import zoh_step
@@ -158,7 +159,7 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     line = q0 + np.outer(s_grid, qf - q0)
     gear = np.asarray(robot.gear_array, dtype=float)
-    inertia, tau_ext = rb.axis_inertia(robot, line), rb.axis_tau_ext(robot, line)
+    inertia, tau_ext = axis_parameters(robot, line)
     models = [_model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h) for i in range(4)]
     axes = [AxisMove(State(q0[i], rates[0][i], -tau_ext[0, i]), State(qf[i], rates[1][i], -tau_ext[-1, i]), limits[i],
                      models[i]) for i in range(4)]
@@ -214,10 +215,18 @@ def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, ge
                            c_table=np.ascontiguousarray(c_values))
 
 
+def axis_parameters(robot: rb.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(I_i, tau_ext,i) (n, 4) at joints q (n, 4): `robot.axis_inertia` and `robot.axis_tau_ext` from one
+    pass of the compiled mass matrix and gravity (the planner's hot loop calls it every round)."""
+    m_mat, _, gravity = rb_core.mass_bias_many(robot.params, np.ascontiguousarray(q, dtype=float), np.zeros_like(q))
+    return np.diagonal(m_mat, axis1=1, axis2=2), -gravity / np.asarray(robot.gear_array, dtype=float)
+
+
 def _true_parameters(robot: rb.Robot, trajectories: list[Trajectory], gear: np.ndarray):
     """(q (N + 1, 4), k (N + 1, 4), c (N + 1, 4)): joints and the true G/I, tau_ext at every sample."""
     q = np.column_stack([t.theta for t in trajectories])
-    return q, gear / rb.axis_inertia(robot, q), rb.axis_tau_ext(robot, q)
+    inertia, tau_ext = axis_parameters(robot, q)
+    return q, gear / inertia, tau_ext
 
 
 def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h) -> SynchronisedMove:
