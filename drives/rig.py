@@ -6,7 +6,9 @@
 Start-up: connect python-can, check every node answers (an error names the
 one that does not), pre-operational, PDO mapping, mode 8, communication cycle,
 the drives' scaling, operational, the host's heartbeat (real time: the drives
-watch it). Shutdown: disable every axis, NMT stop, disconnect.
+watch it). Shutdown: disable every axis, the drives stop watching the host's
+heartbeat, pre-operational, disconnect: the rig is left as the next host (another
+process, e.g. on a served simulated rig) can start it.
 """
 from __future__ import annotations
 
@@ -89,6 +91,9 @@ class Rig:
         self.sync.send()
 
     def _start(self) -> None:
+        for drive in self.drives.values():
+            # a drive a previous host left in NMT Stopped (close() does) answers no SDO until this
+            drive.nmt("PRE-OPERATIONAL")
         for drive in self.drives.values():
             drive.check_present()
         for node_id, drive in self.drives.items():
@@ -174,12 +179,18 @@ class Rig:
                 barrier.statusword()
 
     def close(self) -> None:
-        """Orderly shutdown: disable every axis, NMT stop, disconnect."""
+        """Orderly shutdown: disable every axis, no heartbeat watch, pre-operational, disconnect.
+
+        Not NMT Stopped, nor the host's heartbeat just ending: both are a loss of
+        communication, a fault in every drive (PROTOCOL.md), and a drive in Stopped
+        answers no SDO, so the next host could not start the rig.
+        """
         try:
             if self.network.bus is not None and self.scalings:
                 self.disable_all()
+                self._each(lambda drive: drive.write_at(0x1016, 1, 0))
                 for drive in self.drives.values():
-                    drive.nmt("STOPPED")
+                    drive.nmt("PRE-OPERATIONAL")
         finally:
             self._disconnect()
 

@@ -83,13 +83,6 @@ def test_a_plain_canopen_master_reads_every_drive(served):
     assert gears == [33, 33, 33, 33]
 
 
-def test_drives_scan_in_another_process_lists_the_four_nodes(served, tmp_path, capsys):
-    _, first = served
-    assert main(["drives", "scan", "--config", str(rig_file(tmp_path, first["bus"]))]) == 0
-    rows = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
-    assert rows == ["1", "2", "3", "4"]
-
-
 def test_four_axes_stream_across_processes_in_real_time_without_underrun(served, tmp_path):
     _, first = served
     config = load_config(rig_file(tmp_path, first["bus"]))
@@ -110,6 +103,18 @@ def test_four_axes_stream_across_processes_in_real_time_without_underrun(served,
     assert summary["realtime"] and summary["duration_s"] >= STREAM_S
     assert summary["underruns"] == 0 and summary["lost_setpoints"] == 0
     assert 0 < summary["lowest_buffer_level"] <= summary["buffer"]["target_setpoints"]
+
+
+def test_the_next_host_finds_the_rig_as_the_last_one_left_it(served, tmp_path, capsys):
+    """After the stream's host closed (disabled, pre-operational, no heartbeat watch): scan and start again."""
+    _, first = served
+    path = rig_file(tmp_path, first["bus"])
+    assert main(["drives", "scan", "--config", str(path)]) == 0
+    rows = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert rows == ["1", "2", "3", "4"]
+    with Rig.open(load_config(path)) as rig:
+        for drive in rig.drives.values():
+            drive.check_no_fault()
 
 
 def test_sigterm_stops_the_server_cleanly(served):
