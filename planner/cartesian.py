@@ -26,7 +26,8 @@ TRUE_MODEL_MARGINS (the first that keeps the true limits is taken). The
 result says whether the true model keeps every limit and ends on the target
 (`feasible`), how far the plate ends from its target, and its largest
 distance from the straight Cartesian segment (mm); a plate that leaves the
-workspace at some sample is an `UnreachablePoint`.
+workspace at some sample is an `UnreachablePoint`, one that comes nearer a
+singularity than the robot file allows a `NearSingularity`.
 """
 from __future__ import annotations
 
@@ -298,6 +299,11 @@ def checked(robot, move: SynchronisedMove, axes, poses, gear, limits, plan_time)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
     if outside.size:
         raise rb.UnreachablePoint(plate[outside[0]], f"the plate leaves the workspace at t = {outside[0] * h:.4f} s")
+    distance = rb.singularity_distance(robot, plate)
+    near = np.flatnonzero(distance < robot.workspace.min_singularity_distance)
+    if near.size:
+        raise rb.NearSingularity(plate[near[0]], float(distance[near[0]]), robot.workspace.min_singularity_distance,
+                                 f"the path at t = {near[0] * h:.4f} s:")
     target = np.asarray(poses[1].xyz, dtype=float)
     plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
     return CartesianMove(
