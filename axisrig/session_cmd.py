@@ -104,9 +104,9 @@ def summary_lines(result: dict) -> list[str]:
     for node, entry in result["axes"].items():
         truth = entry.get("truth", {})
         if "inertia_kg_m2" in entry:
-            i = entry["inertia_kg_m2"]
             beside = f" (truth {truth['inertia_kg_m2']:.4g}, {100 * truth['inertia_error']:+.2f} %)" if truth else ""
-            lines.append(f"axis {node}: inertia {i['value']:.5g} +- {i['std']:.2g} kg m^2{beside}")
+            lines.append(f"axis {node}: inertia {entry['inertia_kg_m2']:.5g} +- {entry['inertia_std_kg_m2']:.2g} "
+                         f"kg m^2{beside}")
         else:
             lines.append(f"axis {node}: steps done {', '.join(entry['steps']) or 'none'}")
         loop = entry.get("current_loop")

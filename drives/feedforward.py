@@ -142,10 +142,9 @@ def load_feedforward(path: str | Path, where: str) -> AxisFeedforward:
     """The feedforward of an axis-model file: its friction map and its current loop's delay."""
     data = yaml.safe_load(Path(path).read_text()) or {}
     friction = friction_map(data["friction"], f"{where}.friction") if data.get("friction") else None
-    lead = None
-    loop = data.get("current_loop")
-    if loop:
-        lead = current_loop_lead_s(loop, f"{where}.current_loop")
+    loop = data.get("current_loop") or {}
+    # a loop identified only as a discrete model (no G(s)) leaves the lead to the drive's ICTRL_MODEL
+    lead = current_loop_lead_s(loop, f"{where}.current_loop") if "num" in loop or "den" in loop else None
     return AxisFeedforward(str(path), friction, lead)
 
 

@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from ident import figures
+from ident.errors import BadDataError
 from ident.experiment_axis import window
 from ident.experiments import oscillation_experiment, prbs_experiment
 from ident.friction import averaged_over, friction_grid
@@ -44,6 +45,7 @@ from ident.session_config import SessionSettings
 from ident.uncertainty import continuous_spread, inertia_per_period
 
 STEPS = ("prbs", "oscillation", "friction", "pendulum")
+FIT_TOLERANCE = 0.5        # percentage points of fit within which the lower order is preferred
 FRICTION_WINDOW_S = 0.02   # motion per friction-map bin, at least (12 correlation times of 100 Hz noise)
 
 
@@ -85,17 +87,32 @@ def run_axis_steps(axes: dict, settings: SessionSettings, state: SessionState, r
             state.taken.append((node, step))
 
 
+def current_loop_model(models: list[dict]) -> tuple[dict, str]:
+    """The IV model (of fit_prbs' report) the axis model gets, and why: the lowest order whose
+    cross-correlation test passes at 99 % (thesis 4.5), else the lowest order within FIT_TOLERANCE
+    of the best fit; only models with a continuous equivalent (the stream's lead needs G(s))."""
+    iv = [m for m in models if m["method"] == "iv" and "poles" in m["continuous"]]
+    if not iv:
+        raise BadDataError("no IV model of the current loop has a continuous equivalent; record longer or more")
+    passing = [m for m in iv if m["tests"]["crosscorr_pass_99"]]
+    if passing:
+        return min(passing, key=lambda m: m["order"]), "the lowest-order IV model passing the cross-correlation test"
+    best = max(m["tests"]["fit_percent"] for m in iv)
+    close = [m for m in iv if m["tests"]["fit_percent"] >= best - FIT_TOLERANCE]
+    return min(close, key=lambda m: m["order"]), (f"no IV model passed the cross-correlation test: the lowest-order "
+                                                  f"one within {FIT_TOLERANCE:g} % of the best fit")
+
+
 def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     report = prbs_experiment(axis, settings.prbs, out, model_path(out.parent, node))
-    chosen = report["chosen"]
+    entry, why = current_loop_model(report["models"])
     paths = [Path(p) for p in report["records"]]
     (u1, y1, _), (u2, y2, _) = io_of(paths[0]), io_of(paths[1])
-    model = fit_iv(u1, y1, chosen["order"], u2, y2)   # the chosen one is IV (fit_prbs), refitted for its covariance
-    entry = next(m for m in report["models"] if (m["method"], m["order"]) == (chosen["method"], chosen["order"]))
-    loop = {**entry["continuous"], "fit_percent": entry["tests"]["fit_percent"], "method": chosen["method"],
-            "order": chosen["order"], "discrete": {"h": entry["h"], "a": entry["a"], "b": entry["b"]}}
-    if "poles" in loop:
-        loop.update(continuous_spread(model, settings.prbs.sample_time_s))
+    model = fit_iv(u1, y1, entry["order"], u2, y2)   # refitted for its covariance
+    loop = {**entry["continuous"], "fit_percent": entry["tests"]["fit_percent"], "method": "iv",
+            "order": entry["order"], "chosen_because": why,
+            "discrete": {"h": entry["h"], "a": entry["a"], "b": entry["b"]}}
+    loop.update(continuous_spread(model, settings.prbs.sample_time_s))
     models = [{"method": m["method"], "order": m["order"], "poles": m["continuous"].get("poles"),
                "fit_percent": m["tests"]["fit_percent"], "autocorr_pass_99": m["tests"]["autocorr_pass_99"],
                "crosscorr_pass_99": m["tests"]["crosscorr_pass_99"]} for m in report["models"]]
@@ -180,19 +197,20 @@ def write_rig_file(rig_data: dict, models: dict, out_dir: Path, base_dir: Path) 
 
 
 def summary_json(state: SessionState, truth: dict | None) -> dict:
-    """The `--json` object's `axes`: by node, inertia, current loop (poles in rad/s), friction map, each
-    with its uncertainty, and the truth beside it on a simulated rig."""
+    """The `--json` object's `axes`, by node: `inertia_kg_m2` (and `inertia_std_kg_m2`), `current_loop`
+    (`poles`, `zeros` in rad/s, `gain`, each with its `*_std`), `friction_map` (a grid over angle and
+    speed with `standard_error_nm`), 1 sigma each, and the truth beside them on a simulated rig."""
     axes = {}
     for node, results in state.axes.items():
         entry = {"steps": sorted(results)}
         if "oscillation" in results:
             o = results["oscillation"]
-            entry["inertia_kg_m2"] = {"value": o["inertia_kg_m2"], "std": o["inertia_std_kg_m2"]}
+            entry["inertia_kg_m2"], entry["inertia_std_kg_m2"] = o["inertia_kg_m2"], o["inertia_std_kg_m2"]
         if "prbs" in results:
             loop = results["prbs"]["current_loop"]
             entry["current_loop"] = {key: loop.get(key) for key in
                                      ("poles", "zeros", "gain", "poles_std_rad_s", "zeros_std_rad_s", "gain_std",
-                                      "fit_percent", "method", "order")}
+                                      "fit_percent", "method", "order", "chosen_because")}
             entry["current_loop"]["models"] = results["prbs"]["models"]
         if "friction" in results:
             f = results["friction"]
@@ -211,7 +229,7 @@ def compare(entry: dict, truth: dict) -> dict:
     out = {"inertia_kg_m2": truth["inertia_kg_m2"], "current_loop_poles": truth["poles"],
            "current_loop_zeros": truth["zeros"]}
     if "inertia_kg_m2" in entry:
-        out["inertia_error"] = entry["inertia_kg_m2"]["value"] / truth["inertia_kg_m2"] - 1
+        out["inertia_error"] = entry["inertia_kg_m2"] / truth["inertia_kg_m2"] - 1
     poles = entry.get("current_loop", {}).get("poles")
     if poles and all(isinstance(p, float) for p in poles) and len(poles) == len(truth["poles"]):
         out["pole_errors"] = (np.sort(poles) / np.sort(truth["poles"]) - 1).tolist()

@@ -29,8 +29,7 @@ def _value_rows(node: str, entry: dict) -> list[str]:
     truth = entry.get("truth", {})
     rows = []
     if "inertia_kg_m2" in entry:
-        i = entry["inertia_kg_m2"]
-        rows.append(f"| {node} | inertia (kg m^2) | {_g(i['value'])} | {_g(i['std'], 2)} | "
+        rows.append(f"| {node} | inertia (kg m^2) | {_g(entry['inertia_kg_m2'])} | {_g(entry['inertia_std_kg_m2'], 2)} | "
                     f"{_g(truth.get('inertia_kg_m2'))} | {_percent(truth.get('inertia_error'))} |")
     loop = entry.get("current_loop")
     if loop and loop.get("poles"):
@@ -76,8 +75,8 @@ def _model_table(entry: dict) -> list[str]:
         lines.append(f"| {m['method'].upper()} | {m['order']} | {poles} | {m['fit_percent']:.1f} | "
                      f"{mark(m['autocorr_pass_99'])} | {mark(m['crosscorr_pass_99'])} |")
     loop = entry["current_loop"]
-    lines.append(f"\nChosen: {loop['method'].upper()} order {loop['order']} (the lowest-order IV model whose "
-                 "cross-correlation test passes, thesis 4.5).")
+    lines.append(f"\nChosen: {loop['method'].upper()} order {loop['order']} ({loop.get('chosen_because', '')}, "
+                 "thesis 4.5).")
     return lines
 
 

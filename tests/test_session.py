@@ -89,7 +89,7 @@ def test_the_session_finds_the_true_axis(resumed):
     within 20 % of its amplitude, each with an uncertainty."""
     axis = resumed[0]["axes"]["1"]
     truth = axis["truth"]
-    assert abs(truth["inertia_error"]) <= 0.02 and axis["inertia_kg_m2"]["std"] > 0
+    assert abs(truth["inertia_error"]) <= 0.02 and axis["inertia_std_kg_m2"] > 0
     assert np.max(np.abs(truth["pole_errors"])) <= 0.03
     assert len(axis["current_loop"]["poles_std_rad_s"]) == 2
     assert truth["friction_relative_error"] <= 0.20
@@ -122,7 +122,7 @@ def test_the_written_rig_file_is_the_input_with_the_axis_on_its_model(resumed):
     assert written["axes"] == [{"node_id": 1, "name": "upper", "model_file": "axis1.yaml"}]
     assert {k: v for k, v in written.items() if k != "axes"} == {k: v for k, v in given.items() if k != "axes"}
     axis = load_config(out / "rig.yaml").axis(1)
-    assert axis.model.inertia == result["axes"]["1"]["inertia_kg_m2"]["value"]
+    assert axis.model.inertia == result["axes"]["1"]["inertia_kg_m2"]
 
 
 def test_a_missing_rig_file_is_one_line_and_exit_2(capsys, tmp_path):
