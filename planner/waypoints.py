@@ -24,7 +24,7 @@ from planner.cartesian import CartesianMove, Pose, parse_pose, plan_cartesian
 from planner.errors import PlannerInputError
 from planner.model import Limits
 from planner.synchronised import MODES
-from planner.trajectory import write_whole
+from planner.trajectory import Trajectory, write_whole
 
 POINT_KEYS = {"xyz", "phi", "velocity", "phi_rate", "dwell_s"}
 FILE_KEYS = {"points", "mode"}
@@ -50,14 +50,25 @@ class PathPlan:
 
     def columns(self) -> np.ndarray:
         """(samples + 1, 1 + 4 axes): t_s, then per axis theta, omega, tau, u; each dwell holds its point."""
-        parts = []
-        for leg, dwell in zip(self.legs, self.dwell_samples):
-            parts.append(_held(leg.move.trajectories, 0, dwell))
-            parts.append(_rows(leg.move.trajectories)[:-1])
-        parts.append(_held(self.legs[-1].move.trajectories, -1, self.dwell_samples[-1]))
-        parts.append(_rows(self.legs[-1].move.trajectories)[-1:])
-        table = np.vstack(parts)
-        return np.column_stack([np.arange(len(table)) * self.h, table])
+        joined = self.trajectories()
+        return np.column_stack([joined[0].t] + [np.column_stack([t.theta, t.omega, t.tau, t.u]) for t in joined])
+
+    def trajectories(self) -> list[Trajectory]:
+        """One trajectory per axis over the whole path (legs joined, dwells held), with its k and c rows."""
+        joined = []
+        for axis in range(len(self.legs[0].move.trajectories)):
+            parts = []
+            for leg, dwell in zip(self.legs, self.dwell_samples):
+                t = leg.move.trajectories[axis]
+                parts.append(np.tile(_sample(t, 0), (dwell, 1)))
+                parts.append(np.column_stack([t.theta, t.omega, t.tau, t.u, t.k, t.c])[:-1])
+            last = self.legs[-1].move.trajectories[axis]
+            parts.append(np.tile(_sample(last, -1), (self.dwell_samples[-1] + 1, 1)))
+            rows = np.vstack(parts)
+            joined.append(Trajectory(t=np.arange(len(rows)) * self.h, theta=rows[:, 0], omega=rows[:, 1],
+                                     tau=rows[:, 2], u=rows[:, 3], h=self.h, patch_index=0, k=rows[:, 4],
+                                     c=rows[:, 5]))
+        return joined
 
     def summary(self) -> dict:
         """The fields of `axisrig plan --json` for the whole path, and each leg's."""
@@ -80,15 +91,9 @@ class PathPlan:
         }
 
 
-def _rows(trajectories) -> np.ndarray:
-    """(N + 1, 4 per axis): theta, omega, tau, u of every axis."""
-    return np.column_stack([np.column_stack([t.theta, t.omega, t.tau, t.u]) for t in trajectories])
-
-
-def _held(trajectories, index: int, samples: int) -> np.ndarray:
-    """samples rows of every axis held at its sample `index` (u = 0)."""
-    row = np.concatenate([[t.theta[index], t.omega[index], t.tau[index], 0.0] for t in trajectories])
-    return np.tile(row, (samples, 1))
+def _sample(t: Trajectory, index: int) -> np.ndarray:
+    """theta, omega, tau, u = 0, k, c of one sample, held."""
+    return np.array([t.theta[index], t.omega[index], t.tau[index], 0.0, t.k[index], t.c[index]])
 
 
 def load_waypoints(path: str) -> tuple[list[Waypoint], str]:
