@@ -93,10 +93,11 @@ def test_a_node_that_does_not_answer_is_named_at_start_up():
 
 
 def test_a_node_that_goes_silent_mid_stream_is_named_without_a_hang():
-    """Node 2 goes bus-off at the second report set; the host begins stopping within two report periods
-    of bus time (the SYNCs it sent after the injection: it paces itself on the reports, so it cannot run on
-    without node 2's), names node 2 and stops node 1. Counted in SYNCs, not on the clock: a host that
-    did not pace itself, or waited on, would have sent more before it stopped."""
+    """Node 2 goes bus-off at the second report set of a 0.95 rad move (0.5 s); the host begins stopping
+    within two report periods of bus time after it (it runs at most two report periods past the last full
+    report set, and node 2 cannot have reported on a SYNC not yet sent), names node 2 and stops node 1.
+    Counted in SYNCs, not on the clock: a host that ran further ahead of the reports, or on to the end of
+    the move, would have sent more before it stopped."""
     with sim_and_rig("silent", node_ids=(1, 2)) as (sim, rig):
         # each request to the silent node ends on its SDO timeout; the product's default keeps that short
         rig.drive(2).node.sdo.RESPONSE_TIMEOUT = Timeouts.sdo_s
@@ -112,7 +113,8 @@ def test_a_node_that_goes_silent_mid_stream_is_named_without_a_hang():
             return quick_stop_all()
         rig.quick_stop_all = stopping
         with pytest.raises(NodeNotResponding, match="node 2") as error:
-            rig.stream(moves(rig), StreamOptions(trace_signals=None, on_progress=at_progress(2, go_silent), **QUIET))
+            rig.stream(moves(rig, amplitude=0.95), StreamOptions(trace_signals=None,
+                                                                 on_progress=at_progress(2, go_silent), **QUIET))
         assert sim.truth(1).state in STOPPED
     assert error.value.node_id == 2
     assert 0 <= stopping_at[0] - injected_at[0] <= 2 * rig.config.monitor_every_syncs
