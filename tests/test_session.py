@@ -149,3 +149,16 @@ def test_ident_prbs_prints_a_table_not_the_report(capsys, tmp_path):
     assert 8 < len(out) <= 40
     assert out[-3].startswith("chosen: IV order")
     assert json.loads((tmp_path / "prbs_report.json").read_text())["models"]
+
+
+def test_the_current_loop_is_the_simplest_iv_model_the_tests_accept():
+    """Thesis 4.5's rule, and what is left when no IV model passes: the lowest order that fits as well."""
+    def model(order, passed, fit, continuous=True):
+        return {"method": "iv", "order": order, "tests": {"crosscorr_pass_99": passed, "fit_percent": fit},
+                "continuous": {"poles": [-1.0] * order} if continuous else {"error": "no d2c"}}
+
+    chosen, why = session.current_loop_model([model(1, False, 83.0), model(2, True, 95.5), model(3, True, 95.6)])
+    assert chosen["order"] == 2 and "passing" in why
+    chosen, why = session.current_loop_model([model(1, False, 80.0), model(2, False, 97.37),
+                                              model(3, False, 97.38, continuous=False)])
+    assert chosen["order"] == 2 and "within" in why
