@@ -179,7 +179,12 @@ class Row:
         if self.figure.approach == "lock-to-first":
             return self.percent != 0.0
         ratio = self.ratio_to_thesis(self.result)
-        return ratio is not None and not (1.0 / AGREEMENT_FACTOR <= ratio <= AGREEMENT_FACTOR)
+        return ratio is not None and not self.within_agreement(ratio)
+
+    @staticmethod
+    def within_agreement(ratio: float) -> bool:
+        """A ratio to the thesis' figure that counts as agreeing (within AGREEMENT_FACTOR either way)."""
+        return 1.0 / AGREEMENT_FACTOR <= ratio <= AGREEMENT_FACTOR
 
 
 def select_figures(ids: list[str]) -> list[Figure]:

@@ -101,7 +101,7 @@ def one_sided_sentence(rows) -> str:
             unreached.append(row.figure.figure)
             continue
         quoted = f"{row.figure.figure} ({row.percent_of(row.one_sided):+.1f} %)"
-        if 0.5 <= ratio <= 2.0:
+        if row.within_agreement(ratio):
             agreeing.append(quoted)
         elif ours is None or abs(math.log(ratio)) < abs(math.log(ours)):
             closer.append(quoted)
