@@ -10,8 +10,11 @@ The thesis' tables and plots are `axisrig reproduce`'s.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import subprocess
+import sys
 
 # Within the friction map the session measures (-0.1..0.1 rad): the identified friction applies.
 DEMO_MOVE_RAD = {1: 0.08, 2: -0.06, 3: 0.1, 4: -0.09}
@@ -25,12 +28,31 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
+# On a fresh checkout the planner's first plan compiles it (about a minute, numba's cache then holds it):
+# a second process does that on the other core while the session identifies the axes.
+WARM_PLANNER = ("from planner import AxisModel, Limits, State, plan; "
+                "plan(State(0.0), State(0.05), Limits(100.0, -100.0, 0.5, -0.5, 2.0, -2.0), "
+                "AxisModel(inertia=0.275, gear=33.0, h=4e-4))")
+
+
+@contextlib.contextmanager
+def _planner_compiled_beside():
+    warm = subprocess.Popen([sys.executable, "-c", WARM_PLANNER], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        yield
+    finally:
+        if warm.poll() is None:
+            warm.terminate()
+        warm.wait()
+
+
 def run(args) -> int:
     from axisrig.cli import main
 
     session_dir = os.path.join(args.out, "session")
     print(f"1. Identifying every axis of the simulated rig (axisrig session --sim --out {session_dir}):")
-    code = main(["session", "--sim", "--out", session_dir] + (["--redo"] if args.redo else []))
+    with _planner_compiled_beside():
+        code = main(["session", "--sim", "--out", session_dir] + (["--redo"] if args.redo else []))
     if code:
         return code
     with open(os.path.join(session_dir, "session.json")) as f:
