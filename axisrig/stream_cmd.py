@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
@@ -29,7 +31,15 @@ PROGRESS_MIN_S = 1.0   # streams shorter than this get no bar
 def register(subparsers) -> None:
     parser = subparsers.add_parser("stream", help="stream a planned or given trajectory to the drives")
     parser.add_argument("--axis", type=int, action="append", help="node id (repeat for several axes with --to)")
-    parser.add_argument("--to", type=float, action="append", help="target arm angle (rad), one per --axis")
+    parser.add_argument("--to", type=_angle_or_text, action="append",
+                        help="target arm angle (rad), one per --axis; with --robot the plate's x,y,z[,phi] (m, rad)")
+    parser.add_argument("--robot", nargs="?", const="", metavar="FILE",
+                        help="--sim: plan the whole robot (--from/--to or --waypoints) and stream its four axes "
+                             "on the coupled simulated robot (default robot file: examples/flexpicker.yaml)")
+    parser.add_argument("--from", dest="from_pose", metavar="x,y,z[,phi]", help="with --robot: the plate's start")
+    parser.add_argument("--waypoints", metavar="FILE", help="with --robot: a path of Cartesian points")
+    parser.add_argument("--ff", choices=("rigid", "axis", "constant", "none"), default="rigid",
+                        help="with --robot: the torque feedforward (drives/robot_stream.py); default rigid")
     parser.add_argument("--trajectory", help="CSV (columns theta_rad, tau_Nm; t_s at 0.4 ms) for --axis (default the first)")
     parser.add_argument("--repeat-for", type=float, metavar="S",
                         help="go to the target and back again until S seconds of motion")
@@ -53,6 +63,14 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
+def _angle_or_text(text: str):
+    """A --to value: an angle (rad) as a number, or the text of a Cartesian point for --robot."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def _targets(args, config) -> dict[int, float | str]:
     """{node: target angle} or {node: csv path}, checked against the config before the bus is touched."""
     axes = args.axis or [config.node_ids[0]]
@@ -66,6 +84,9 @@ def _targets(args, config) -> dict[int, float | str]:
         return {axes[0]: args.trajectory}
     if not args.to or len(args.to) != len(axes):
         raise TrajectoryError("--to", args.to, f"give one target angle per axis {axes}")
+    for theta in args.to:
+        if isinstance(theta, str):
+            raise TrajectoryError("--to", theta, "must be an angle (rad); a Cartesian x,y,z needs --robot")
     for node, theta in zip(axes, args.to):
         _check_position(config, node, theta)
     return dict(zip(axes, args.to))
@@ -155,6 +176,8 @@ class _ProgressBar:
 
 @bus_errors
 def run(args) -> int:
+    if args.robot is not None or args.waypoints or args.from_pose:
+        return _run_robot(args)
     config = rig_config(args)
     new_targets = _new_targets(args, config)
     targets = _targets(args, config)
@@ -196,6 +219,49 @@ def run(args) -> int:
         print(f"axisrig: stream stopped by {result.stopped_by}; recordings in {out}", file=sys.stderr)
         return 1
     return 0
+
+
+def _run_robot(args) -> int:
+    """--robot: plan the synchronised move within the drives' limits, stream all four axes on the coupled sim."""
+    import robot as rb
+    from drives.rig import Rig
+    from drives.robot_stream import planned_with_feedforward, plate_following_error_mm, sim_section
+    from planner.waypoints import plan_request
+    from sim_bus import SimRig
+
+    from axisrig.drives_cmd import with_in_process_timeouts
+
+    if not args.sim:
+        raise TrajectoryError("--robot", args.robot, "streams to the coupled simulated robot: add --sim")
+    config = rig_config(args)
+    robot_file = args.robot or str(rb.EXAMPLE_ROBOT)
+    nodes = list(config.node_ids)
+    limits = [config.axis(n).planner_limits for n in nodes]
+    robot = rb.load_robot(robot_file)
+    path, trajectories = planned_with_feedforward(
+        lambda drawn_in: plan_request(robot_file, args.from_pose, args.to[0] if args.to else None, args.waypoints,
+                                      drawn_in, DRIVE_CYCLE_S, None),
+        args.ff, robot, limits, [config.axis(n).inertia for n in nodes], DRIVE_CYCLE_S)
+    out = Path(args.out) if args.out else Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())
+    sim = sim_section(robot_file, [t.theta[0] for t in trajectories], nodes)
+    with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
+        with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:
+            result = rig.stream(dict(zip(nodes, trajectories)),
+                                StreamOptions(feedforward=args.ff != "none", settle_s=args.settle, record_dir=out,
+                                              realtime_host=False))
+    peak, rms = plate_following_error_mm(robot, [result.axes[n] for n in nodes])
+    summary = {**result.summary(), "plate_following_error_mm": {"peak": peak, "rms": rms}, "feedforward": args.ff,
+               "plan": {k: v for k, v in path.summary().items() if k != "legs"},
+               "peak_torque_nm": [float(np.max(np.abs(result.axes[n].trace.get("torque_actual_nm", [np.nan]))))
+                                  for n in nodes]}
+    write_whole(str(out / "result.json"), lambda f: f.write(json.dumps(summary, indent=1, default=float) + "\n"))
+    if args.json:
+        print(json.dumps(summary, default=float))
+    else:
+        print(f"{path.samples} samples ({path.samples * DRIVE_CYCLE_S * 1e3:.1f} ms), feedforward {args.ff}: plate "
+              f"following error peak {peak:.3f} mm, rms {rms:.3f} mm, underruns {result.underruns}, "
+              f"bus load {result.bus_load:.0%}; recordings in {out}")
+    return 1 if result.stopped_by else 0
 
 
 def _print_summary(result, out: Path) -> None:
