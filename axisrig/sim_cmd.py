@@ -86,6 +86,9 @@ def serve(args) -> int:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     log = lambda line: print(f"sim: {line}", file=sys.stderr)  # noqa: E731
+    # every frame crosses threads (simulation <-> each client's bridge): hand the GIL over in 0.1 ms,
+    # not 5, or a busy simulation thread holds each frame 5 ms (as the host's SYNC thread, sync_clock.py)
+    sys.setswitchinterval(1e-4)
     # entered first: the simulation's and the server's threads inherit its real-time scheduling
     with RealtimeHost(enabled=not args.normal_priority, log=log, pause_gc=False) as host, \
             SimRig(channel=SERVE_CHANNEL, node_ids=config.node_ids, config=args.config, lockstep=False) as rig, \

@@ -14,17 +14,24 @@ Each case is one `axisrig stream --realtime --json` of four axes (0 -> 0.5 rad a
 - with or without one CPU-bound process beside it (`python -c "while True: pass"`, killed after).
 
 The simulation runs the drive defaults' physics (sim profile ideal), so what differs between
-cases is the host's timing. Prints one line per case; numbers depend on what else runs.
+cases is the host's timing. Beside each case a probe, a lone SCHED_FIFO thread in a process of
+its own (no GIL to share, memory locked, no gc), sleeps 1 ms at a time: how late it woke
+(`machine_ms`) is the stall of the machine itself, which no priority in the host removes.
+Prints one line per case; numbers depend on what else runs.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
+import gc
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import yaml
@@ -57,15 +64,35 @@ def rig_file(directory: Path, loss: float, bus: dict | None) -> Path:
 
 
 @contextlib.contextmanager
-def running(argv: list[str], first_line: bool = False):
-    """A process for the time of the block (and its first line of output); terminated after."""
-    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE if first_line else subprocess.DEVNULL,
+def running(argv: list[str], first_line: bool = False, last_line: list | None = None):
+    """A process for the time of the block (its first line of output); terminated after (its last line)."""
+    piped = first_line or last_line is not None
+    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE if piped else subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL, text=True)
     try:
         yield process.stdout.readline() if first_line else None
     finally:
         process.terminate()
-        process.wait(timeout=30)
+        out, _ = process.communicate(timeout=30)
+        if last_line is not None:
+            last_line.append(out.strip().splitlines()[-1] if out and out.strip() else "{}")
+
+
+def probe() -> None:
+    """The machine's own stalls: a lone SCHED_FIFO thread wakes every 1 ms until SIGTERM; its lateness, ms."""
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(20))
+    ctypes.CDLL(None).mlockall(1 | 2)
+    gc.disable()
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    worst, late_10ms, t = 0.0, 0, time.perf_counter()
+    while not stop:
+        deadline = t + 1e-3
+        time.sleep(1e-3)
+        t = time.perf_counter()
+        worst = max(worst, t - deadline)
+        late_10ms += t - deadline > 0.01
+    print(json.dumps({"max_ms": round(worst * 1e3, 1), "over_10ms": late_10ms}))
 
 
 def stream(rig: Path, sim: str, host: str, seconds: float, out: str) -> dict:
@@ -91,7 +118,11 @@ def run_case(name: str, seconds: float, loss: float, directory: Path) -> dict:
             rig = rig_file(directory, loss, json.loads(first)["bus"])
         if hog:
             stack.enter_context(running([sys.executable, "-c", "while True: pass"]))
-        return stream(rig, sim, host, seconds, str(directory / "out"))
+        machine: list = []
+        stack.enter_context(running([sys.executable, __file__, "--probe"], last_line=machine))
+        result = stream(rig, sim, host, seconds, str(directory / "out"))
+    result["machine"] = json.loads(machine[0])
+    return result
 
 
 def line(name: str, r: dict) -> str:
@@ -100,7 +131,8 @@ def line(name: str, r: dict) -> str:
     healed = r.get("healed_setpoints", "-")   # the frame-loss healing (issue 14 item 1), where it exists
     return (f"{name:24s} {r['duration_s']:7.1f} {r['underruns']:5d} {r['lowest_buffer_level']:4d}/{b['target_setpoints']}"
             f" {j.get('max', float('nan')):8.1f} {b['max_topup_gap_ms']:7.1f} {r['missed_cycles']:6d}"
-            f" {r['lost_setpoints']:5d} {str(healed):>6s} {final:5d} {h.get('gc_max_pause_ms', 0.0):6.1f}  {r['stopped_by']}")
+            f" {r['lost_setpoints']:5d} {str(healed):>6s} {final:5d} {h.get('gc_max_pause_ms', 0.0):6.1f}"
+            f" {r['machine'].get('max_ms', float('nan')):10.1f}  {r['stopped_by']}")
 
 
 def main() -> None:
@@ -108,17 +140,21 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0, help="seconds of motion per stream")
     parser.add_argument("--loss", type=float, default=0.01, help="fraction of every axis' setpoint frames lost")
     parser.add_argument("--cases", default="all", help="all, or the cases whose names contain one of these (comma list)")
+    parser.add_argument("--probe", action="store_true", help=argparse.SUPPRESS)   # the machine probe's process
     args = parser.parse_args()
+    if args.probe:
+        return probe()
     chosen = [name for name in CASES if args.cases == "all" or any(pick in name for pick in args.cases.split(","))]
     print(f"{len(chosen)} cases of {args.seconds:g} s, four axes, {args.loss:.1%} frame loss; "
           f"load average before: {os.getloadavg()[0]:.2f}")
     print(f"{'case':24s} {'time_s':>7s} {'under':>5s} {'lowest':>8s} {'jit_max':>8s} {'gap_ms':>7s} {'missed':>6s}"
-          f" {'lost':>5s} {'healed':>6s} {'final':>5s} {'gc_ms':>6s}  stopped_by")
+          f" {'lost':>5s} {'healed':>6s} {'final':>5s} {'gc_ms':>6s} {'machine_ms':>10s}  stopped_by")
     with tempfile.TemporaryDirectory() as directory:
         for name in chosen:
             print(line(name, run_case(name, args.seconds, args.loss, Path(directory))), flush=True)
     print(f"load average after: {os.getloadavg()[0]:.2f}  (lowest: setpoints left in the buffers at the worst "
-          "moment; jit_max: SYNC lateness, ms; gap_ms: longest gap between top-ups; final: worst axis, increments)")
+          "moment; jit_max: SYNC lateness, ms; gap_ms: longest gap between top-ups; final: worst axis, increments;\n"
+          "gc_ms: the host's longest collection; machine_ms: the lone real-time probe's latest wake-up)")
 
 
 if __name__ == "__main__":

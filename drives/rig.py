@@ -92,7 +92,7 @@ class Rig:
 
     def _start(self) -> None:
         for drive in self.drives.values():
-            # a drive a previous host left in NMT Stopped (close() does) answers no SDO until this
+            # a drive that a host left in NMT Stopped answers no SDO until this
             drive.nmt("PRE-OPERATIONAL")
         for drive in self.drives.values():
             drive.check_present()
