@@ -162,3 +162,22 @@ def test_the_current_loop_is_the_simplest_iv_model_the_tests_accept():
     chosen, why = session.current_loop_model([model(1, False, 80.0), model(2, False, 97.37),
                                               model(3, False, 97.38, continuous=False)])
     assert chosen["order"] == 2 and "within" in why
+
+
+def test_a_rig_that_stops_answering_leaves_the_finished_steps_and_a_report(capsys, tmp_path, monkeypatch):
+    """Must-show 6, the drive gone (as when the simulated rig's process is killed): one line, exit 1,
+    the PRBS step kept for the next run, the report saying where it stopped."""
+    from drives.errors import NodeNotResponding
+
+    def gone(*_):
+        raise NodeNotResponding(1, "an SDO read", 0.5)
+
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(RIG.replace("samples: 10000", "samples: 3000"))
+    monkeypatch.setitem(session.STEP_RUNS, "oscillation", gone)
+    assert main(["session", "--sim", "--config", str(rig), "--out", str(tmp_path / "s")]) == 1
+    assert capsys.readouterr().err.strip().count("\n") == 0
+    result = json.loads((tmp_path / "s" / "session.json").read_text())
+    assert result["status"].startswith("interrupted: NodeNotResponding") and result["axes"]["1"]["steps"] == ["prbs"]
+    assert (tmp_path / "s" / "axis1" / "prbs.json").exists()
+    assert "node 1 did not answer" in (tmp_path / "s" / "report.md").read_text()
