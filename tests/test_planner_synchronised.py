@@ -145,3 +145,23 @@ def test_bad_waypoint_files_name_the_field(tmp_path):
     path.write_text("points:\n  - {xyz: [0, -0.7, 0]}\n  - {xyz: [0, -0.75, 0], speed: 1}\n")
     done = _axisrig("plan", "--robot", "--waypoints", str(path), "--json")
     assert done.returncode == 2 and "points[1].speed" in done.stderr
+
+
+def test_the_pick_and_place_cycle_is_its_legs_and_two_dwells():
+    """examples/adept-cycle.yaml: up 25, across 305, down 25 mm and back, 35 ms dwells at pick and place
+    (88 samples each, rounded up to the grid); every leg synchronised and feasible, the cycle closes."""
+    from planner.waypoints import load_waypoints, plan_path
+
+    points, mode = load_waypoints("examples/adept-cycle.yaml")
+    robot = rb.load_robot()
+    path = plan_path(robot, points, [ROBOT_LIMITS] * 4, mode=mode)
+    summary = path.summary()
+    assert summary["feasible"] and summary["synchronized"] and len(path.legs) == 6
+    assert path.dwell_samples == [88, 0, 0, 88, 0, 0, 0]
+    assert path.samples == sum(leg.move.samples for leg in path.legs) + 176
+    joined = path.trajectories()
+    assert all(t.samples == path.samples for t in joined)
+    start = np.array([t.theta[0] for t in joined])
+    end = np.array([t.theta[-1] for t in joined])
+    assert np.allclose(start, end, atol=1e-9), "back at the pick"
+    assert np.allclose(rb.fk(robot, start), points[0].pose.xyz, atol=1e-9)
