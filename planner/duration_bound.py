@@ -65,7 +65,7 @@ def least_samples(x0: np.ndarray, finish: np.ndarray, h: float, limits: np.ndarr
     inp.max_jerk = [k * max(u_max, -u_min)]
     try:
         result = _reused.ruckig.calculate(inp, trajectory)
-    except RuntimeError:   # ruckig refuses some inputs by raising rather than by its result
+    except ruckig.RuckigError:   # ruckig refuses some inputs (a state it would brake) by raising
         return 0
     if result != ruckig.Result.Working or not math.isfinite(trajectory.duration):
         return 0

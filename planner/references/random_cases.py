@@ -179,7 +179,11 @@ def moving_cases(n: int, seed: int = DEFAULT_SEED, max_samples: float = MOVING_M
         start, finish = start._replace(theta=theta), finish._replace(theta=theta + move)
         if _estimated_samples(start, finish, lim, k, c) > max_samples:
             continue
-        result = ruckig.Ruckig(1).calculate(ruckig_input(start, finish, lim, k, c, discrete=False), ruckig.Trajectory(1))
+        try:
+            result = ruckig.Ruckig(1).calculate(ruckig_input(start, finish, lim, k, c, discrete=False),
+                                                ruckig.Trajectory(1))
+        except ruckig.RuckigError:   # ruckig refuses some inputs by raising
+            continue
         if result == ruckig.Result.Working:
             cases.append(Case(id=f"moving-{seed}-{len(cases)}", start=tuple(start), finish=tuple(finish),
                               limits=dataclasses.asdict(lim), inertia=inertia, tau_ext=c))
