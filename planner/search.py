@@ -255,18 +255,22 @@ def reaches(search, n, estimate, problem):
 
 @njit(cache=True)
 def falls_short(search, n, rest_finish, problem):
-    """Some trajectory of n samples ends on the near side of the finish: a patch of either
-    side, or for a rest finish a patch of n - 1 samples held one sample at the finish."""
+    """Some trajectory of n samples ends on the near side of the finish: a patch of the far
+    side, or for a rest finish a patch of n - 1 samples held one sample at the finish.
+
+    The push-down paths bound from below every position n samples can reach (the
+    push-up ones from above, `reaches`), so for a finish ahead the down side's
+    patches fall short if any trajectory does (mirrored for one behind); the
+    finish's own side need not be scanned.
+    """
     d = direction(problem)
     for count in (n - 1, n):
-        if count == n - 1 and not rest_finish:
+        if count < 2 or (count == n - 1 and not rest_finish):
             continue
-        for side in (d, -d):
-            if count < 2 or (count == n - 1 and side != d):
-                continue
-            above, below = patches(search, count, side, -d, problem)
-            if _any_finite(below if d > 0 else above):
-                return True
+        # the held patches of n - 1 samples are the finish side's (thesis Fig. 3.7)
+        above, below = patches(search, count, d if count == n - 1 else -d, -d, problem)
+        if _any_finite(below if d > 0 else above):
+            return True
     return False
 
 
