@@ -40,7 +40,7 @@ from numba import njit
 import robot as rb
 from robot import core as rb_core
 from planner.errors import PlannerInputError
-from planner.model import AxisModel, Limits, State
+from planner.model import AxisModel, Limits, State, validate_limits
 from planner.steps import zoh_step
 from planner.synchronised import AxisMove, SynchronisedMove, synchronise
 from planner.trajectory import Trajectory, check_limits
@@ -154,6 +154,8 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     """
     if len(limits) != 4:
         raise PlannerInputError("limits", len(limits), "must give one Limits per axis (4)")
+    for lim in limits:
+        validate_limits(lim)    # as given, before any margin draws them in
     began = time.perf_counter()
     q0, qf = joints_of(robot, start), joints_of(robot, finish)
     rates = [joint_rates(robot, pose) for pose in (start, finish)]

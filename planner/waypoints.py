@@ -156,6 +156,8 @@ def plan_path(robot, points: list[Waypoint], limits: list[Limits], h: float = 4e
         try:
             legs.append(plan_cartesian(robot, a.pose, b.pose, limits, h, mode))
         except PlannerInputError as error:
+            if len(points) == 2:
+                raise
             raise PlannerInputError(f"points[{index}]..points[{index + 1}]: {error.field}", error.value,
                                     error.rule) from None
     dwells = [int(np.ceil(p.dwell_s / h - 1e-9)) for p in points]
