@@ -12,9 +12,9 @@ CACHE_SLOTS patch scans (`patches.best_patches`) by (N, side, kind), kind
 COMPLETE for a scan that looked at every patch, FIRST_FOUND for one that
 stopped at the first patch it sought: `Scans` (keys (slots, 3), his, los, next_slot [1]).
 
-The side of the finish (up when it lies ahead) is the one whose paths must
-reach it; the other side's paths are computed only if the finish's own paths
-cannot also end short of it.
+The side of the finish (up when it lies ahead) is the one whose patches must
+reach it, the other side's those that must end short of it (`reaches`,
+`falls_short`); each side's paths are computed when first needed.
 
 The problem is a named tuple too, `Problem`: (x0, finish, h, limits, theta0, dtheta,
 k_table, c_table, tol, mirrored), states [theta rad, omega rad/s, tau Nm], limits [u_min, u_max, tau_min,
@@ -32,19 +32,22 @@ ruckig's continuous time-optimal duration T (`planner.duration_bound`): every
 trajectory on the grid is also a continuous jerk-limited one within the same
 limits, so N h >= T, N >= ceil(T / h).
 
-Why the cost is linear in the move. One scan of n samples
-(`patches.best_patches`) looks at each switch sample p once, and at each p at a
-run of sync lengths q no longer than the torque range over u h, whatever n;
-the paths cost a step per sample. ruckig's bound lies 0 or 1 below the answer
-(DESIGN.md, "A lower bound on the sample count"), so a moving finish, whose
-counts are scanned one by one upward (reach is not monotone there: the axis
-cannot wait at a moving finish), needs one or two counts, and a rest finish's
-jump search (`first_intersection`) checks the bound and lands. Without that
-bound a moving finish costs one scan per count between the top-speed bound
-and N. ruckig's bound is loose where the weaker of asymmetric jerk limits
-decides (`duration_bound`): when the first counts from it fail, the search
-goes on from the closed-form relaxations' bound (`duration_bound.relaxed_samples`),
-which keep the asymmetry, and scans on from there.
+Why the cost is linear in the move where the bound is tight. One scan of n
+samples (`patches.best_patches`) looks at each switch sample p once, and at
+each p at a run of sync lengths q no longer than the torque range over u h,
+whatever n; the paths cost a step per sample. A rest start or finish makes
+reach monotone (the axis can wait there), so the jump search
+(`first_intersection`) checks the bound and lands. A moving start and finish
+scan the counts one by one upward from the bound (reach need not be monotone:
+the axis cannot wait), so they cost one scan per count between the bound and N.
+With symmetric u limits ruckig's bound lay 0 or 1 below N on 311 of 313 seeded
+cases (seed 11, random and moving-state; DESIGN.md, "A lower bound on the
+sample count"): one or two scans. Where the weaker of asymmetric jerk limits
+decides, ruckig (one symmetric jerk limit) is loose: after `lock_to_first.QUICK_COUNTS` failed
+counts the search goes on from the closed-form relaxations' bound
+(`duration_bound.relaxed_samples`), which keeps the asymmetry; where that is
+loose too (up to ~200 counts below N measured) the cost is a scan per count,
+not linear.
 
 Time reversal. Run backward in time and mirrored, an axis with constant
 dynamics, no external torque and symmetric torque limits obeys the same
