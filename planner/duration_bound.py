@@ -10,8 +10,9 @@ with jerk k u, acceleration k (tau + c) and velocity omega within
 (k = G / I, c = tau_ext; the larger u magnitude, since ruckig takes one
 symmetric jerk limit: every grid trajectory keeps it). ruckig (PyPI `ruckig`)
 finds the time-optimal duration T of that continuous problem, so a grid
-trajectory of N samples lasts N h >= T: N >= ceil(T / h). Measured tight
-(DESIGN.md, "A lower bound on the sample count"): N - ceil(T / h) is 0 or 1.
+trajectory of N samples lasts N h >= T: N >= ceil(T / h). Measured tight with
+symmetric u limits (DESIGN.md, "A lower bound on the sample count"): N - ceil(T / h)
+was 0 or 1 on 311 of 313 seeded cases (`axisrig bench plan`, seed 11).
 
 Constant dynamics only; ruckig's answer costs microseconds.
 
