@@ -27,15 +27,20 @@ OTHER_KEYS = {"friction", "current_loop", "identified"}
 LIMIT_KEYS = {"u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"}
 
 
-def load_model(path: str) -> tuple[AxisModel, dict]:
-    """(AxisModel, limits given in the file) from a model file; PlannerInputError naming what is wrong."""
+def read_yaml(field: str, path: str):
+    """The YAML document in the file at path; PlannerInputError naming field when it cannot be read or parsed."""
     try:
         with open(path) as f:
-            data = yaml.safe_load(f)
+            return yaml.safe_load(f)
     except OSError as error:
-        raise PlannerInputError("--model", path, f"cannot be read ({error.strerror})") from None
+        raise PlannerInputError(field, path, f"cannot be read ({error.strerror})") from None
     except yaml.YAMLError as error:
-        raise PlannerInputError("--model", path, f"is not valid YAML ({str(error).splitlines()[0]})") from None
+        raise PlannerInputError(field, path, f"is not valid YAML ({str(error).splitlines()[0]})") from None
+
+
+def load_model(path: str) -> tuple[AxisModel, dict]:
+    """(AxisModel, limits given in the file) from a model file; PlannerInputError naming what is wrong."""
+    data = read_yaml("--model", path)
     if not isinstance(data, dict):
         raise PlannerInputError("--model", path, "must hold a mapping of inertia, gear, tau_ext, h")
     unknown = set(data) - PLANNER_KEYS - OTHER_KEYS

@@ -18,11 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 from planner.cartesian import CartesianMove, Pose, parse_pose, plan_cartesian
 from planner.errors import PlannerInputError
 from planner.model import Limits
+from planner.model_file import read_yaml
 from planner.synchronised import MODES
 from planner.trajectory import Trajectory, write_whole
 
@@ -98,13 +98,7 @@ def _sample(t: Trajectory, index: int) -> np.ndarray:
 
 def load_waypoints(path: str) -> tuple[list[Waypoint], str]:
     """(waypoints, mode) from a waypoint file; PlannerInputError naming the field otherwise."""
-    try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-    except OSError as error:
-        raise PlannerInputError("--waypoints", path, f"cannot be read ({error.strerror})") from None
-    except yaml.YAMLError as error:
-        raise PlannerInputError("--waypoints", path, f"is not valid YAML ({str(error).splitlines()[0]})") from None
+    data = read_yaml("--waypoints", path)
     if not isinstance(data, dict) or not isinstance(data.get("points"), list):
         raise PlannerInputError("--waypoints", path, "must hold a mapping with a list of points")
     unknown = set(data) - FILE_KEYS
