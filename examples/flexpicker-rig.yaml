@@ -1,0 +1,19 @@
+# The four drives of the FlexPicker at the limits its drives allow (axisrig_drive.eds: max torque
+# 0x6072 = 3000 per mille of the rated 3 Nm, i.e. 9 Nm at the motor; max profile velocity 0x607F =
+# 100 motor revolutions per second, 19 rad/s at the arm through the gear 33), a little inside them.
+# The rig example's limits (u 100 Nm/s, tau 0.5 Nm, w 2 rad/s) are the thesis' test values.
+#   axisrig stream --sim --config examples/flexpicker-rig.yaml --robot --waypoints examples/adept-cycle.yaml
+bus: {interface: virtual, channel: axisrig-flexpicker, bitrate: 1000000}
+sync_period_s: 0.0008
+monitor_every_syncs: 50
+buffer_target_setpoints: 150
+missed_cycles_allowed: 50
+axes:
+  - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,
+     limits: {u_max: 2000, tau_max: 8.5, omega_max: 18, position_min: -0.7, position_max: 1.6}}
+  - {node_id: 2, name: upper2, gear: 33, inertia: 0.22,
+     limits: {u_max: 2000, tau_max: 8.5, omega_max: 18, position_min: -0.7, position_max: 1.6}}
+  - {node_id: 3, name: upper3, gear: 33, inertia: 0.22,
+     limits: {u_max: 2000, tau_max: 8.5, omega_max: 18, position_min: -0.7, position_max: 1.6}}
+  - {node_id: 4, name: middle, gear: 33, inertia: 0.0225,
+     limits: {u_max: 2000, tau_max: 8.5, omega_max: 18, position_min: -3.0, position_max: 3.0}}
