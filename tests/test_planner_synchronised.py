@@ -165,3 +165,13 @@ def test_the_pick_and_place_cycle_is_its_legs_and_two_dwells():
     end = np.array([t.theta[-1] for t in joined])
     assert np.allclose(start, end, atol=1e-9), "back at the pick"
     assert np.allclose(rb.fk(robot, start), points[0].pose.xyz, atol=1e-9)
+
+
+@pytest.mark.parametrize("args, field", [
+    (("--robot", "--from", "0,-0.7,0", "--to", "0.1,-0.7,0"), "--sim"),
+    (("--axis", "1", "--to", "0,-0.7,0"), "--robot"),
+])
+def test_stream_robot_input_errors_exit_2_before_the_bus(args, field):
+    done = _axisrig("stream", *args)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1 and field in done.stderr
