@@ -54,9 +54,16 @@ def served(tmp_path_factory):
 
 
 def rig_file(tmp_path, bus: dict, sim: dict | None = None):
-    """The IRB 340 rig file of drives/rig.example.yaml with only its bus (and sim) section replaced."""
+    """The IRB 340 rig file of drives/rig.example.yaml with its bus (and sim) section replaced.
+
+    The drives tolerate 200 ms without SYNC (missed_cycles_allowed 250, the most; the
+    example's 50 is 40 ms): a shared machine stalls even a lone real-time thread for
+    60-100 ms at times (bench/stream_margin.py's probe), and this test is of the transport;
+    the buffer is the example's, so an underrun still counts.
+    """
     data = yaml.safe_load(open("drives/rig.example.yaml"))
     data["bus"] = bus
+    data["missed_cycles_allowed"] = 250
     if sim is not None:
         data["sim"] = sim
     path = tmp_path / "rig.yaml"
