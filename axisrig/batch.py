@@ -30,7 +30,10 @@ def case_result(line: str, number: int, solve: Callable[[dict], dict]) -> dict:
     """{"id": ..., **solve(case)} of one line, or {"id": ..., "error": ...} when the line or its case is bad."""
     case_id = number
     try:
-        case = json.loads(line)
+        try:
+            case = json.loads(line)
+        except json.JSONDecodeError as error:
+            raise UserError(f"line {number} = {line[:40]!r}: is not JSON ({error.msg} at column {error.colno})") from None
         if not isinstance(case, dict):
             raise UserError(f"line {number} = {line[:40]!r}: must be a JSON object")
         case_id = case.get("id", number)

@@ -86,8 +86,11 @@ def _inputs(command: str, given: dict, prefix: str) -> dict:
 def _numbers(name: str, value, metavar: str, count):
     parts = value.split(",") if isinstance(value, str) else (value if isinstance(value, list) else [value])
     try:
-        numbers = [float(part) for part in parts]
+        # a JSON true is no length: float(True) would quietly make it 1
+        numbers = [float(part) for part in parts if not isinstance(part, bool)]
     except (TypeError, ValueError):
+        numbers = []
+    if len(numbers) != len(parts):
         numbers = []
     counts = (1,) if count is None else (count if isinstance(count, tuple) else (count,))
     if len(numbers) not in counts or not all(np.isfinite(numbers)):
@@ -123,6 +126,10 @@ def solve_dynamics(model, given: dict) -> dict:
     """arm and motor torques and energy of a plate motion"""
     q, qd, qdd = robot.plate_to_joints(model, given["xyz"], given["vel"], given["acc"], given.get("phi", 0.0),
                                        given.get("phi_vel", 0.0), given.get("phi_acc", 0.0))
+    if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+        # else the dynamics' NaN reads as a pose the arms cannot take, at a pose IK just solved
+        raise UserError(f"vel = {given['vel'].tolist()}, acc = {given['acc'].tolist()}: the joint rates they need "
+                        f"overflow (must give finite joint velocities and accelerations)")
     tau = robot.inverse_dynamics(model, q, qd, qdd)
     return {"joints_rad": q.tolist(), "joint_velocity_rad_s": qd.tolist(), "joint_acceleration_rad_s2": qdd.tolist(),
             "tau_arm_nm": tau.tolist(), "tau_motor_nm": (tau / model.gear_array).tolist(),

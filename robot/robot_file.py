@@ -51,15 +51,25 @@ def load_robot(path: str | Path | None = None) -> Robot:
         data = yaml.safe_load(path.read_text())
     except OSError as error:
         raise RobotFileError("robot file", str(path), f"cannot be read: {error.strerror}") from None
+    except UnicodeDecodeError:
+        raise RobotFileError("robot file", str(path), "cannot be read: not UTF-8 text") from None
     except yaml.YAMLError as error:
-        raise RobotFileError("robot file", str(path), f"is not valid YAML: {error}") from None
+        raise RobotFileError("robot file", str(path), f"is not valid YAML: {_yaml_problem(error)}") from None
     return robot_from_mapping(data, source=str(path))
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """The parser's complaint on one line, with the line it stopped at (its own text spans several)."""
+    mark = getattr(error, "problem_mark", None)
+    problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    return problem + (f" at line {mark.line + 1}" if mark is not None else "")
 
 
 def robot_from_mapping(data, source: str = "") -> Robot:
     """Validate a parsed robot file and build the `Robot`."""
     if not isinstance(data, dict):
-        raise RobotFileError("robot file", type(data).__name__, "must be a mapping of sections")
+        held = "nothing" if data is None else f"a {type(data).__name__}"
+        raise RobotFileError("robot file", source, f"must be a mapping of sections (it holds {held})")
     known = {**SCHEMA, **TOP_LEVEL}
     for key in data:
         if key not in known:

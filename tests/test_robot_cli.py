@@ -80,3 +80,25 @@ def test_workspace_table_and_plot(capsys, tmp_path):
     # the inertia motor 1 sees changes by about a factor 2 over the workspace; gravity changes sign
     assert arm["inertia_kg_m2"]["max_over_min"] > 1.5
     assert arm["tau_ext_nm"]["min"] < 0 < arm["tau_ext_nm"]["max"]
+
+
+def test_a_batch_line_of_true_or_broken_json_is_named_in_place(capsys, tmp_path):
+    """A JSON true was read as 1.0 (float(True)), so [true, -0.7, 0] answered for x = 1 m; a line
+    that is not JSON was answered by the parser's "Expecting value: line 1 column 1", naming no line."""
+    cases = tmp_path / "cases.jsonl"
+    cases.write_text(json.dumps({"xyz": [True, -0.7, 0]}) + "\n" + json.dumps({"xyz": [0, -0.7, 0], "phi": False})
+                     + "\n{not json\n")
+    code, out, _ = run(capsys, "robot", "ik", "--batch", str(cases))
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert code == 0 and [line["id"] for line in lines] == [1, 2, 3]
+    assert lines[0]["error"] == "xyz = [True, -0.7, 0]: must be 3 finite number(s) X,Y,Z"
+    assert lines[1]["error"] == "phi = False: must be 1 finite number(s) RAD"
+    assert lines[2]["error"].startswith("line 3 = '{not json': is not JSON (")
+
+
+def test_dynamics_whose_joint_rates_overflow_names_vel_and_acc_not_the_pose(capsys):
+    """At (0, -0.7, 0), which IK solves, a plate speed of 1e300 m/s makes joint rates of about 2e300 rad/s
+    and the rigid-body terms (their squares) overflow to NaN: that was reported as the arms not meeting."""
+    code, out, err = run(capsys, "robot", "dynamics", "--xyz", "0,-0.7,0", "--vel", "1e300,0,0", "--acc", "0,0,0")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert "vel = [1e+300, 0.0, 0.0]" in err and "overflow" in err and "unreachable" not in err

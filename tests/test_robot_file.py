@@ -66,3 +66,19 @@ def test_an_unreadable_file_is_a_robot_file_error(tmp_path):
     bad.write_text("geometry: [1,\n")
     with pytest.raises(RobotFileError, match="is not valid YAML"):
         load_robot(bad)
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"\xff\xfe geometry", r"robot file = '.*': cannot be read: not UTF-8 text$"),
+    (b"geometry: [1,\n", r"robot file = '.*': is not valid YAML: expected the node content, but found '<stream end>' at line 2$"),
+    (b"- 1\n", r"robot file = '.*odd.yaml': must be a mapping of sections \(it holds a list\)$"),
+    (b"", r"robot file = '.*odd.yaml': must be a mapping of sections \(it holds nothing\)$"),
+])
+def test_a_file_that_is_no_robot_file_is_one_line_naming_it(tmp_path, content, message):
+    """Bytes that are not UTF-8 raised UnicodeDecodeError (a traceback in the CLI) and the parser's
+    complaint spanned eight lines; now each is one line that names the file."""
+    odd = tmp_path / "odd.yaml"
+    odd.write_bytes(content)
+    with pytest.raises(RobotFileError, match=message) as raised:
+        load_robot(odd)
+    assert "\n" not in str(raised.value)
