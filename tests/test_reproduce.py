@@ -163,6 +163,18 @@ def test_the_notes_follow_the_table_when_the_bound_changes(capsys, tmp_path):
 
 
 def test_reproduce_refuses_an_unknown_figure_and_a_bound_below_one(capsys, tmp_path):
-    for argv, field in ((["--figures", "4.99"], "figures"), (["--max-samples", "0"], "max_samples")):
+    # a bound of 1e10 samples made the closed-loop run allocate its arrays: MemoryError, a traceback
+    for argv, field in ((["--figures", "4.99"], "figures"), (["--max-samples", "0"], "max_samples"),
+                        (["--figures", "4.12", "--max-samples", "10000000000"], "max_samples")):
         code, out, err = run(capsys, "reproduce", "--out", str(tmp_path), *argv)
         assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and field in err
+
+
+def test_reproduce_into_a_file_is_one_line(capsys, tmp_path):
+    """--out naming a file ended in os.makedirs' FileExistsError, a traceback."""
+    taken = tmp_path / "report"
+    taken.write_text("")
+    for folder in (taken, taken / "inside"):
+        code, out, err = run(capsys, "reproduce", "--figures", "4.12", "--out", str(folder))
+        assert code == 2 and out == "" and err.startswith(f"axisrig: --out = {folder}: cannot be made a folder (")
+        assert len(err.strip().splitlines()) == 1

@@ -23,6 +23,7 @@ from planner.deadbeat import deadbeat_gain
 from planner.errors import PlannerInputError
 from planner.approaches.limited_steps import LimitedAxis, braking_path
 from planner.model import AxisModel, Limits, State, validate_dynamics, validate_limits, validate_state
+from planner.search import MAX_SAMPLES
 from planner.trajectory import Trajectory
 
 # "At the finish": |theta - theta_f| within THETA_TOLERANCE_RAD, omega and tau within these fractions of their limits.
@@ -96,8 +97,9 @@ def validated_axis(start: State, finish: State, limits: Limits, model: AxisModel
 
 
 def validate_bound(max_samples) -> int:
-    if not isinstance(max_samples, (int, np.integer)) or max_samples < 1:
-        raise PlannerInputError("max_samples", max_samples, "must be a whole number >= 1")
+    """max_samples as an int; above the planner's own bound the run's arrays would not fit in memory."""
+    if not isinstance(max_samples, (int, np.integer)) or not 1 <= max_samples <= MAX_SAMPLES:
+        raise PlannerInputError("max_samples", max_samples, f"must be a whole number within 1..{MAX_SAMPLES}")
     return int(max_samples)
 
 
