@@ -108,7 +108,11 @@ def parse_faults(entries, node_ids) -> tuple[tuple[FrameLoss, ...], tuple[TimedF
             raise SimConfigError(where, entry, "must be a mapping with a kind")
         kind = entry["kind"]
         if kind == "frame_loss":
-            losses.append(_frame_loss(entry, where, node_ids))
+            loss = _frame_loss(entry, where, node_ids)
+            # a drive has one frame fate: a second entry for its node would silently replace the first
+            if any(earlier.node == loss.node for earlier in losses):
+                raise SimConfigError(f"{where}.node", loss.node, "already has a frame_loss entry; give one per node")
+            losses.append(loss)
         elif kind in TIMED_KINDS:
             timed.append(_timed(entry, where, node_ids))
         else:
@@ -119,6 +123,8 @@ def parse_faults(entries, node_ids) -> tuple[tuple[FrameLoss, ...], tuple[TimedF
 def _frame_loss(entry: dict, where: str, node_ids) -> FrameLoss:
     _known(entry, where, {"kind", "node", "burst_frames", "seed", *_PROBABILITIES})
     values = {"node": _node(entry, where, node_ids)}
+    if not any(name in entry for name in _PROBABILITIES):
+        raise SimConfigError(where, entry, f"frame_loss needs one of {', '.join(_PROBABILITIES)} (else it does nothing)")
     for name in _PROBABILITIES:
         if name in entry:
             value = _number(entry[name], f"{where}.{name}")
