@@ -45,7 +45,14 @@ def add_rig_arguments(parser) -> None:
 
 
 def rig_config(args):
-    return load_config(args.config) if args.config else default_config()
+    """The rig file's configuration, else the IRB 340's; with --sim and no file, that of the realistic
+    simulated IRB 340, whose in-position window its encoder noise sets (sim_bus.config)."""
+    if args.config:
+        return load_config(args.config)
+    if getattr(args, "sim", False):
+        from sim_bus.config import REALISTIC_WINDOW_INCREMENTS
+        return dataclasses.replace(default_config(), in_position_window_increments=REALISTIC_WINDOW_INCREMENTS)
+    return default_config()
 
 
 # --sim: the drives are threads of this process and answer when the host's scheduler lets them (seconds,

@@ -1,7 +1,7 @@
 """`axisrig stream`: plan and stream in one (`--axis N --to THETA`), or stream a trajectory file.
 
 Prints the bus load first, a progress bar on long streams, then the result
-(`--json`: cycles, missed_cycles, late_cycles, underruns, max/rms following
+(`--json`: cycles, missed_cycles, late_cycles (null in lockstep), underruns, max/rms following
 error, bus_load, duration_s, stopped_by, and more). Recordings go to `--out`.
 `--retarget-at S` changes the target S seconds into the move (`planner.retarget`):
 the new plan starts from the state at the sample where the setpoints the drives
@@ -266,7 +266,9 @@ def _run_robot(args) -> int:
 
 def _print_summary(result, out: Path) -> None:
     s = result.summary()
-    print(f"{s['cycles']} cycles ({s['duration_s']:.3f} s), missed {s['missed_cycles']}, late {s['late_cycles']}, "
+    timing = ("SYNC in lockstep (missed and late not counted)" if s["missed_cycles"] is None
+              else f"missed {s['missed_cycles']}, late {s['late_cycles']}")
+    print(f"{s['cycles']} cycles ({s['duration_s']:.3f} s), {timing}, "
           f"underruns {s['underruns']}, lost setpoints {s['lost_setpoints']}, healed {s['healed_setpoints']}")
     print(f"following error: max {s['max_following_error_rad'] * 1e3:.4f} mrad, rms {s['rms_following_error_rad'] * 1e3:.4f} mrad")
     print(f"final position error (increments): {s['final_position_error_increments']}, "

@@ -10,6 +10,7 @@ Example (all fields but `axes` have defaults)::
     bus: {interface: virtual, channel: axisrig-sim, bitrate: 1000000}
     eds: axisrig_drive.eds          # relative to this file; default: the one in drives/
     sync_period_s: 0.0008
+    in_position_window_increments: 1   # 0x6067: every stream ends within this of its planned end
     axes:
       - node_id: 1
         gear: 33
@@ -33,6 +34,9 @@ from drives.errors import ConfigError
 
 DEFAULT_EDS = Path(__file__).with_name("axisrig_drive.eds")
 DRIVE_CYCLE_S = 4e-4
+# The in-position window's upper bound: 65535 increments are 0.19 rad at the arm of a gear-33 axis
+# with a 16-bit encoder; a wider window would pass a stream that ended somewhere else.
+MAX_WINDOW_INCREMENTS = 65535
 REMOTE_INTERFACE = "remote"    # python-can-remote: a bus served over a websocket (axisrig sim --serve)
 
 
@@ -75,6 +79,7 @@ class AxisConfig:
     model_file: Path | None = None  # an identified axis model (planner/model_file.py), instead of inertia/tau_ext
     file_model: AxisModel | None = None
     limits: AxisLimits = field(default_factory=AxisLimits)
+    in_position_window_increments: int | None = None   # None: the rig's (RigConfig)
 
     @property
     def model(self) -> AxisModel:
@@ -116,6 +121,9 @@ class RigConfig:
     # quick-stopping. A Python host's SYNC thread on a busy shared machine stalls for up to
     # ~22 ms at times (bench/stream_realtime.py), so 50 SYNC periods = 40 ms (20 ms of empty buffer).
     missed_cycles_allowed: int = 50
+    # 0x6067, the in-position window every stream must end within (increments of 0x6064, the
+    # mean of 8 readings); an axis may have its own (AxisConfig.in_position_window_increments)
+    in_position_window_increments: int = 1
     timeouts: Timeouts = field(default_factory=Timeouts)
 
     @property
@@ -127,6 +135,11 @@ class RigConfig:
             if a.node_id == node_id:
                 return a
         raise ConfigError("node", node_id, f"not in the rig's axes {self.node_ids}")
+
+    def in_position_window(self, node_id: int) -> int:
+        """The in-position window of axis `node_id` (increments): its own, else the rig's."""
+        own = self.axis(node_id).in_position_window_increments
+        return self.in_position_window_increments if own is None else own
 
 
 # The IRB 340's axes (thesis 4.2, 4.3): three upper arms, and the middle rotational axis on node 4.
@@ -187,6 +200,8 @@ def parse_config(data, base_dir: Path = Path(".")) -> RigConfig:
         host_node_id=top.integer("host_node_id", RigConfig.host_node_id, 1, 127),
         buffer_target_setpoints=top.integer("buffer_target_setpoints", RigConfig.buffer_target_setpoints, 8, 65535),
         missed_cycles_allowed=top.integer("missed_cycles_allowed", RigConfig.missed_cycles_allowed, 1, 255),
+        in_position_window_increments=top.integer("in_position_window_increments",
+                                                  RigConfig.in_position_window_increments, 0, MAX_WINDOW_INCREMENTS),
         timeouts=timeouts,
     )
     top.no_others()
@@ -262,7 +277,10 @@ def _axis(data, where: str, base_dir: Path) -> AxisConfig:
         model_file=model_file,
         file_model=file_model,
         limits=limits,
+        in_position_window_increments=None if m.data.get("in_position_window_increments") is None else
+        m.integer("in_position_window_increments", None, 0, MAX_WINDOW_INCREMENTS),
     )
+    m.read.add("in_position_window_increments")
     m.no_others()
     return axis
 

@@ -25,7 +25,7 @@ UNITS = {
     0x2000: "Nm/A", 0x2005: "kg m^2", 0x2006: "Nm", 0x2007: "ms",
     (0x2200, 1): "setpoints", (0x2200, 2): "setpoints", (0x2200, 4): "setpoints", (0x2200, 6): "drive cycles",
     0x2201: "increments", (0x2300, 3): "x 0.1 ms", (0x2300, 4): "samples", (0x2300, 5): "samples",
-    0x6062: "increments", 0x6064: "increments", 0x6065: "increments", 0x6066: "ms",
+    0x6062: "increments", 0x6064: "increments", 0x6065: "increments", 0x6066: "ms", 0x6067: "increments",
     0x606C: "increments/s", 0x6071: "per mille of rated torque", 0x6072: "per mille of rated torque",
     0x6074: "per mille of rated torque", 0x6075: "mA", 0x6076: "mNm", 0x6077: "per mille of rated torque",
     0x6078: "per mille of rated current", 0x607A: "increments", 0x607F: "increments/s",

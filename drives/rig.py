@@ -113,6 +113,7 @@ class Rig:
                 drive.configure_pdo(pdo, transmission_type=self.config.monitor_every_syncs)
             drive.write_at(0x1006, 0, int(round(self.config.sync_period_s * 1e6)))
             drive.write_at(0x2200, 6, self.config.missed_cycles_allowed)
+            drive.write_at(0x6067, 0, self.config.in_position_window(drive.node_id))
             drive.set_mode(CSP_MODE)
         for drive in self.drives.values():
             drive.nmt("OPERATIONAL")

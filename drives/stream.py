@@ -10,7 +10,7 @@ against the TPDO reports every 50th SYNC. Behind the frames, every report
 period and after the last, goes an anchor per axis (RPDO4: after this many
 setpoints, this absolute target): a drive that lost or got repeated frames makes
 them good on it, so a lost frame is no offset. After the move every axis must be
-in position (within 1 increment of the planned end), then it uploads the
+in position (within its window 0x6067 of the planned end), then it uploads the
 drives' traces: the full-rate actual values.
 
 Stops: a fault or EMCY of any drive, a drive's reset (boot-up) or lost heartbeat,
@@ -20,6 +20,7 @@ and events.csv are written as they come, the traces are uploaded after the stop)
 """
 from __future__ import annotations
 
+import enum
 import math
 import signal
 import struct
@@ -56,11 +57,21 @@ FULL_TRACE = (1, 2, 6, 7, 3, 4, 8)
 STOP_SETTLE_S = 0.2
 MIN_BUFFER_SETPOINTS = 2 * SETPOINTS_PER_FRAME   # less and the drives run dry between two top-ups
 FINAL_ANCHOR_TRIES = 3            # the last anchor is sent again if a drive's target is not the planned end
-ON_TARGET_INCREMENTS = 1          # in-position window at the end of every stream
 ON_TARGET_READINGS = 8            # its mean over this many readings of 0x6064 (the encoder's noise averaged)
 ON_TARGET_POLL_S = 0.01           # drive time between two readings
 ON_TARGET_TIMEOUT_S = 2.0         # drive time the axes get to settle into the window
 HEARTBEAT_PERIODS = 3             # a drive silent for this many of its heartbeat periods is lost
+
+
+class OffTarget(enum.Enum):
+    """Why an axis is not in position at the end of its stream (PROTOCOL.md, the host's sequence 5)."""
+
+    # its target 0x607A is not the planned end: setpoints lost that no anchor made good, a
+    # silent offset of the whole move; always a failure
+    TARGET_OFF_PLAN = "target_off_plan"
+    # the target is the planned end, the actual position did not settle into the in-position
+    # window (0x6067) in time: the motion ran as planned, the axis stopped short (friction)
+    NOT_SETTLED = "not_settled"
 
 
 def _stderr(line: str) -> None:
@@ -102,7 +113,8 @@ class AxisOutcome:
     trace: dict[str, np.ndarray] = field(default_factory=dict)
     healed_setpoints: int = 0       # setpoints the drive put in for lost frames on the host's anchors
     repeated_setpoints: int = 0     # setpoints of repeated frames the drive took out again
-    on_target: bool = False         # ended within ON_TARGET_INCREMENTS of the planned end
+    on_target: bool = False         # ended within the in-position window (0x6067) of the planned end
+    off_target: OffTarget | None = None   # why not, when the end-of-stream check found it off
 
 
 @dataclass
@@ -110,8 +122,8 @@ class StreamResult:
     """What `Rig.stream` reports; `summary()` is the `axisrig stream --json` object."""
 
     cycles: int
-    missed_cycles: int
-    late_cycles: int
+    missed_cycles: int | None       # None in lockstep: the SYNC waits for the host, nothing to count
+    late_cycles: int | None
     underruns: int
     lost_setpoints: int
     max_following_error_rad: float
@@ -151,6 +163,7 @@ class StreamResult:
             "lost_setpoints": self.lost_setpoints,
             "healed_setpoints": self.healed_setpoints,
             "on_target": all(a.on_target for a in self.axes.values()),
+            "off_target": {str(n): a.off_target.value for n, a in self.axes.items() if a.off_target is not None},
             "warnings": self.warnings,
             "realtime": self.realtime,
             "lowest_buffer_level": self.min_buffer_level,   # the margin: setpoints left at the worst moment
@@ -582,12 +595,17 @@ class _Streamer:
 
     def _check_on_target(self) -> None:
         """Every axis in position: its target the planned end, the mean of its last ON_TARGET_READINGS
-        readings of 0x6064 within ON_TARGET_INCREMENTS of it, within ON_TARGET_TIMEOUT_S of drive time.
+        readings of 0x6064 within its in-position window (0x6067, the rig file's
+        in_position_window_increments) of it for ON_TARGET_READINGS polls in a row (the window
+        time: an axis still moving passes the target, its mean with it, and must not count),
+        within ON_TARGET_TIMEOUT_S of drive time.
 
-        A stream that ends anywhere else is stopped with the axis and its error named,
-        so it never passes for a good one.
+        A stream that ends anywhere else is stopped with the axis, its error and the
+        reason (`OffTarget`) named, so it never passes for a good one.
         """
+        windows = {node: int(self.rig.drive(node).read_at(0x6067)) for node in self.nodes}
         readings = {node: [] for node in self.nodes}
+        inside = {node: 0 for node in self.nodes}    # polls in a row with the mean within the window
         self.on_target: dict[int, int] = {}          # node -> mean final position (increments) once in position
         for _ in range(int(round(ON_TARGET_TIMEOUT_S / ON_TARGET_POLL_S))):
             for node in self.nodes:
@@ -595,21 +613,25 @@ class _Streamer:
                     readings[node].append(int(self.rig.drive(node).read_at(0x6064)))
                     recent = readings[node][-ON_TARGET_READINGS:]
                     mean = sum(recent) / len(recent)
-                    if len(recent) == ON_TARGET_READINGS and abs(mean - self._final_target(node)) <= ON_TARGET_INCREMENTS:
+                    within = len(recent) == ON_TARGET_READINGS and abs(mean - self._final_target(node)) <= windows[node]
+                    inside[node] = inside[node] + 1 if within else 0
+                    if inside[node] == ON_TARGET_READINGS:
                         self.on_target[node] = int(round(mean))
             if len(self.on_target) == len(self.nodes):
                 break
             self.rig.settle(ON_TARGET_POLL_S)
+        self.off_target: dict[int, OffTarget] = {}
         for node in self.nodes:
             if node in self.on_target:
                 continue
             recent = readings[node][-ON_TARGET_READINGS:]
             error = sum(recent) / len(recent) - self._final_target(node)
             target_error = int(self.rig.drive(node).read_at(0x607A)) - self._final_target(node)
+            self.off_target[node] = OffTarget.TARGET_OFF_PLAN if target_error else OffTarget.NOT_SETTLED
             why = f"its target is {target_error} increments off the planned end" if target_error else \
                 f"not settled within {ON_TARGET_TIMEOUT_S:g} s"
             self.stopped_by = self.stopped_by or (
-                f"node {node}: ended {error:+.1f} increments off its target ({why}; window +-{ON_TARGET_INCREMENTS})")
+                f"node {node}: ended {error:+.1f} increments off its target ({why}; window +-{windows[node]})")
         self.events.add(self._drive_time_s(), 0, f"on target: {sorted(self.on_target)} of {self.nodes}")
 
     def _stop_all(self) -> None:
@@ -709,6 +731,7 @@ class _Streamer:
             healed_setpoints=healed or 0,
             repeated_setpoints=removed or 0,
             on_target=node in in_position,
+            off_target=getattr(self, "off_target", {}).get(node),
         )
         signals = self.options.trace_signals
         if signals:

@@ -72,9 +72,10 @@ class LockstepSync(_SyncProducer):
     def begin_measure(self) -> None:
         self.missed = self.late = 0
 
-    def end_measure(self) -> tuple[Jitter | None, int, int]:
-        """(jitter, missed, late) since `begin_measure`: no wall clock in lockstep, nothing missed or late."""
-        return None, self.missed, self.late
+    def end_measure(self) -> tuple[None, None, None]:
+        """(jitter, missed, late): none of them in lockstep, where the SYNC waits for the host and
+        no wall clock says when one was due; a count of 0 would claim a margin never measured."""
+        return None, None, None
 
 
 def _raise_priority() -> str:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drives.config import DRIVE_CYCLE_S
-from drives.stream import StreamOptions
+from drives.stream import OffTarget, StreamOptions
 
 from ident.errors import ExperimentConfigError, ExperimentStopped
 
@@ -39,9 +39,9 @@ def _trace_dict(t_s, data: np.ndarray) -> dict:
 def _only_settling(result, outcome, cycles: int) -> bool:
     """The whole motion ran and only the end-of-stream in-position check missed: Coulomb friction
     holds the arm a few increments off while the speed loop's integral creeps up. An experiment
-    measured during the motion keeps its trace; a stream of the planner's moves still reports it."""
-    return result.cycles >= cycles and getattr(outcome, "on_target", True) is False and \
-        "off its target" in result.stopped_by
+    measured during the motion keeps its trace; a stream of the planner's moves still reports it.
+    A target off the planned end (lost setpoints) is never only settling."""
+    return result.cycles >= cycles and outcome.off_target is OffTarget.NOT_SETTLED
 
 
 class DriveAxis:

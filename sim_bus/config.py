@@ -126,6 +126,10 @@ REALISTIC = {
     "torque_noise_nm": 0.02, "position_noise_inc": 2.0, "noise_corner_hz": 100.0,
 }
 PROFILES = ("realistic", "ideal")
+# The in-position window (0x6067, increments) the realistic rig holds: its encoder's noise (2
+# increments) dithers the PI speed loop against Coulomb friction, and the arm sticks and hunts up to
+# about 12 increments from its target (drives/PROTOCOL.md); 20 increments are 58 urad at the arm.
+REALISTIC_WINDOW_INCREMENTS = 20
 
 
 def profile_axis(node: int, profile: str) -> dict:

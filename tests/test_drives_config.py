@@ -31,6 +31,8 @@ def test_default_config_is_the_irb340_on_a_virtual_bus():
     ({"sync_period_s": 0.0005, "axes": [{"node_id": 1}]}, "config.sync_period_s"),
     ({"axes": [{"node_id": 1, "limits": {"position_min": 1.0, "position_max": 0.5}}]},
      "config.axes[0].limits.position_max"),
+    ({"in_position_window_increments": -1, "axes": [{"node_id": 1}]}, "config.in_position_window_increments"),
+    ({"axes": [{"node_id": 1, "in_position_window_increments": 0.5}]}, "config.axes[0].in_position_window_increments"),
 ])
 def test_a_wrong_field_is_named(data, field):
     with pytest.raises(ConfigError) as error:
@@ -54,3 +56,14 @@ def test_missing_model_file_is_named(tmp_path):
 def test_sim_section_is_left_to_sim_bus(tmp_path):
     (tmp_path / "rig.yaml").write_text("sim: {axes: {1: {coulomb_nm: 0.0}}}\naxes:\n  - {node_id: 1}\n")
     assert load_config(tmp_path / "rig.yaml").node_ids == [1]
+
+
+def test_in_position_window_is_one_increment_unless_the_rig_or_the_axis_says_otherwise():
+    """0x6067: 1 increment (the ideal rig's), the rig file's for every axis, an axis' own above it."""
+    assert default_config().in_position_window(1) == 1
+    config = parse_config({"in_position_window_increments": 20,
+                           "axes": [{"node_id": 1}, {"node_id": 4, "in_position_window_increments": 8}]})
+    assert (config.in_position_window(1), config.in_position_window(4)) == (20, 8)
+    with pytest.raises(ConfigError) as error:
+        parse_config({"in_position_window_increments": 70000, "axes": [{"node_id": 1}]})
+    assert str(error.value) == "config.in_position_window_increments = 70000: must be in [0, 65535]"

@@ -28,6 +28,8 @@ def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_te
         without = rig.stream({1: there}, StreamOptions(feedforward=False, settle_s=1.0, **QUIET))
     for result in (with_ff, without):
         assert result.stopped_by is None and result.underruns == 0 and result.lost_setpoints == 0
+        # lockstep: the SYNC waits for the host, so there is nothing to count missed or late against
+        assert (result.summary()["missed_cycles"], result.summary()["late_cycles"]) == (None, None)
         assert result.cycles == there.samples + 1          # 143 samples, whole frames
         # commanded and actual agree at the end within one encoder increment
         final = result.axes[1]
@@ -41,8 +43,8 @@ def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_te
 def test_four_axes_for_60_s_of_motion_in_lockstep():
     """60 s of back-and-forth moves on all four axes: nothing underrun or lost; bus load <= 80 %.
 
-    Missed and late SYNC cycles are not asserted here: in lockstep the SYNC waits for the host, so
-    there are none by construction (tests/test_drives_realtime.py makes them in real time)."""
+    Missed and late SYNC cycles are not counted in lockstep (None): the SYNC waits for the host
+    (tests/test_drives_realtime.py makes them in real time)."""
     with sim_and_rig("sixty") as (sim, rig):
         trajectories = {}
         for node in rig.config.node_ids:
