@@ -18,6 +18,8 @@ def run_batch(path: str, solve: Callable[[dict], dict], warm_up: Callable[[], No
         lines = open(path).read().splitlines()
     except OSError as error:
         raise UserError(f"--batch {path}: cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise UserError(f"--batch {path}: cannot be read (not UTF-8 text)") from None
     if warm_up is not None:
         warm_up()
     for number, line in enumerate(lines, start=1):

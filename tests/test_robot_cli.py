@@ -102,3 +102,11 @@ def test_dynamics_whose_joint_rates_overflow_names_vel_and_acc_not_the_pose(caps
     code, out, err = run(capsys, "robot", "dynamics", "--xyz", "0,-0.7,0", "--vel", "1e300,0,0", "--acc", "0,0,0")
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
     assert "vel = [1e+300, 0.0, 0.0]" in err and "overflow" in err and "unreachable" not in err
+
+
+def test_a_batch_file_that_is_not_text_is_one_line(capsys, tmp_path):
+    """Bytes that are not UTF-8 raised UnicodeDecodeError out of axisrig.batch: a traceback, exit 1."""
+    cases = tmp_path / "cases.jsonl"
+    cases.write_bytes(b"\xff\xfe{}")
+    code, out, err = run(capsys, "robot", "fk", "--batch", str(cases))
+    assert code == 2 and out == "" and err.strip() == f"axisrig: --batch {cases}: cannot be read (not UTF-8 text)"
