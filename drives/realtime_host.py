@@ -15,7 +15,10 @@ loaded, all threads stopped), and pages that must be faulted in again. So, while
   disabled; afterwards it runs as before (the stream's few cycles are left to it).
 
 Each measure the OS refuses (no CAP_SYS_NICE or RLIMIT_RTPRIO, a memlock limit)
-is skipped with one warning and the present behaviour kept. `HostMeasures` says
+is skipped with one warning and the present behaviour kept. What it cannot give:
+where the real-time threads of a core use 95 % of it (sched_rt_runtime_us; an
+in-process simulation is busy), the kernel stops them all for the rest of the
+second, up to 50 ms (README, "the stream's margin in real time"). `HostMeasures` says
 what was granted, and how long the collector paused the host where it ran.
 """
 from __future__ import annotations
