@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from axisrig.drives_cmd import bus_errors
+from axisrig.drives_cmd import bus_errors, rig_config
 
 
 def register(subparsers) -> None:
@@ -75,11 +75,10 @@ def _open(args, config, rig_data):
 
 @bus_errors
 def run(args) -> int:
-    from drives.config import default_config, load_config
     from ident.session import run_session
     from ident.session_config import session_settings
 
-    config = load_config(args.config) if args.config else default_config()
+    config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config)
     settings = session_settings(rig_data.get("session"), config.node_ids)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None

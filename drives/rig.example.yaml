@@ -11,6 +11,9 @@ buffer_target_setpoints: 150   # of the drives' 256; 60 ms ahead
 # 0x2200:6: empty cycles / SYNC periods a drive tolerates before it quick-stops. The default
 # 50 covers a Python host's stalls on a busy machine; a real-time host can go down to 3.
 missed_cycles_allowed: 50
+# 0x6067: every stream ends within this of its planned end (mean of 8 readings, 80 ms in a row);
+# about 5 standard deviations of the encoder's noise (20 for the realistic simulated rig, PROTOCOL.md)
+in_position_window_increments: 1
 timeouts: {sdo_s: 0.5, state_change_s: 1.0, monitor_s: 2.0}   # every wait on the bus ends
 axes:
   - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,

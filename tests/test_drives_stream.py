@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from drives.stream import StreamOptions
+from drives.stream import OffTarget, StreamOptions
 from drives.trajectory_file import join
 from planner import State, plan
 from tests.drives_sim import sim_and_rig
@@ -66,3 +66,22 @@ def test_four_axes_for_60_s_of_motion_in_lockstep():
     target = rig.config.buffer_target_setpoints
     assert {r.buffer_level for r in result.reports if r.time_s < 59.0} <= set(range(target - 8, target + 1))
     assert result.max_following_error_rad < 2e-3
+
+
+@pytest.mark.parametrize("encoder_noise_inc, on_target", [(2.0, False), (0.0, True)])
+def test_the_realistic_rig_stands_off_its_target_by_its_encoder_noise(encoder_noise_inc, on_target):
+    """Why the realistic rig misses a 1-increment window (drives/PROTOCOL.md, in position): not the
+    stream's end (the target is the planned end) nor the model (inertia 25 % off, friction unfed,
+    both there in either case), but its encoder's 2 increments of noise: the loops hold the measured
+    position on the target, the arm sticks where the noise then put it, and the speed loop's integral
+    takes seconds to creep it loose, then hunts. Without the noise the same move ends within 1 increment."""
+    sim = {"profile": "realistic", "defaults": {"position_noise_inc": encoder_noise_inc}}
+    with sim_and_rig(f"noise-{encoder_noise_inc}", node_ids=(1,), sim_config=sim) as (_, rig):
+        axis = rig.config.axis(1)
+        result = rig.stream({1: planned(axis, 0.0, 0.3)}, StreamOptions(trace_signals=None, **QUIET))
+        final = result.axes[1]
+        assert rig.drive(1).read_at(0x6067) == 1
+    assert final.on_target is on_target
+    assert final.off_target is (None if on_target else OffTarget.NOT_SETTLED)
+    error = abs(final.final_actual_increments - final.final_target_increments)
+    assert (error <= 1) is on_target
