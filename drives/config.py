@@ -277,12 +277,18 @@ def _axis(data, where: str, base_dir: Path) -> AxisConfig:
         model_file=model_file,
         file_model=file_model,
         limits=limits,
-        in_position_window_increments=None if m.data.get("in_position_window_increments") is None else
-        m.integer("in_position_window_increments", None, 0, MAX_WINDOW_INCREMENTS),
+        in_position_window_increments=_own_window(m),
     )
-    m.read.add("in_position_window_increments")
     m.no_others()
     return axis
+
+
+def _own_window(m: "_Mapping") -> int | None:
+    """An axis' own in-position window (increments), None if it takes the rig's."""
+    m.read.add("in_position_window_increments")
+    if m.data.get("in_position_window_increments") is None:
+        return None
+    return m.integer("in_position_window_increments", None, 0, MAX_WINDOW_INCREMENTS)
 
 
 def _model_file(path: Path, where: str):
