@@ -105,5 +105,5 @@ def resimulated_check(trajectory: Trajectory, model: AxisModel, limits: Limits) 
     """(largest state deviation from the trajectory, limit check) of the true-model re-simulation."""
     x = resimulate(trajectory, model)
     deviation = float(np.max(np.abs(x - np.column_stack([trajectory.theta, trajectory.omega, trajectory.tau]))))
-    kc = np.array([model.k_and_c(float(theta)) for theta in x[:-1, 0]])
+    kc = np.array([model.k_and_c(float(theta)) for theta in x[:-1, 0]]).reshape(-1, 2)
     return deviation, check_limits(x[:, 1], x[:, 2], trajectory.u[:-1], kc[:, 0], kc[:, 1], model.h, limits)

@@ -29,8 +29,12 @@ ParameterOfTheta = Union[float, Callable[[float], float]]
 # inside the float range, and 1e12 rad/s or Nm/s is beyond any servo axis.
 NUMERIC_RANGE = (1e-12, 1e12)
 
+# The longest sample time (s) taken: drives sample in fractions of a millisecond.
+MAX_H_S = 1.0
+
 # Points of the table a position-dependent I or tau_ext is sampled onto. Linear
-# interpolation error is about (span/points)^2 f''/8: 1e-10 relative for 1 rad.
+# interpolation error is about (span/points)^2 f''/8: 1e-10 relative for 1 rad (a kink of a table
+# model is smeared over one interval: 2e-5 rad for 1.3 rad).
 TABLE_POINTS = 65537
 
 
@@ -172,8 +176,13 @@ def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_
     All within the numeric range (`require_in_range`).
     """
     validate_constants(model)
-    probes = np.linspace(theta_low, theta_high, 257) if model.varying else (theta_low,)
-    for theta in probes:
+    probes = np.linspace(theta_low, theta_high, 257) if model.varying else np.array([theta_low])
+    # one call of each function on every probe; a probe that breaks a rule is then named by k_and_c
+    inertia, tau_ext = _on_grid(model.inertia, probes), _on_grid(model.tau_ext, probes)
+    low, high = NUMERIC_RANGE
+    broken = ~(np.isfinite(inertia) & (inertia >= low) & (inertia <= high) & np.isfinite(tau_ext)
+               & (limits.tau_min < -tau_ext) & (-tau_ext < limits.tau_max))
+    for theta in probes[broken][:1]:
         _, tau_ext = model.k_and_c(float(theta))
         where = f" at theta = {theta:.6g} rad" if model.varying else ""
         if not limits.tau_min < -tau_ext < limits.tau_max:
@@ -184,8 +193,9 @@ def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_
 
 
 def validate_constants(model: AxisModel) -> None:
-    """h > 0 s and gear > 0, within the numeric range."""
-    require_in_range("h", model.h, "s", positive=True)
+    """0 < h <= MAX_H_S and gear > 0, within the numeric range."""
+    if require_in_range("h", model.h, "s", positive=True) > MAX_H_S:
+        raise PlannerInputError("h", model.h, f"must be at most {MAX_H_S:g} s (a servo cycle, not a move)")
     require_in_range("gear", model.gear, "", positive=True)
 
 

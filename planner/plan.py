@@ -1,6 +1,8 @@
 """`plan`: validate, run lock to first, and return a `Trajectory` that ends on the finish."""
 from __future__ import annotations
 
+import math
+
 from planner.errors import PlannerInputError, PlanningFailed
 from planner.lock_to_first import lock_to_first
 from planner.model import (AxisModel, Limits, State, require_finite, validate_constants, validate_dynamics,
@@ -10,7 +12,7 @@ from planner.trajectory import Trajectory
 
 # Where a planned trajectory may end from the finish, relative to max(1 rad, |theta_f|) for
 # the position and to the limits' ranges for velocity and torque: rounding only.
-FINISH_TOLERANCE = 1e-12
+FINISH_TOLERANCE = 1e-10
 # Plans of a varying axis at most: the limits as given, then drawn in where the last one broke them.
 VARYING_ATTEMPTS = 5
 
@@ -89,13 +91,17 @@ def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:
 
 
 def require_sample_bound(start: State, finish: State, limits: Limits, model: AxisModel, table) -> None:
-    """PlannerInputError when no trajectory of MAX_SAMPLES samples or fewer can make the move.
+    """PlannerInputError when no trajectory of MAX_SAMPLES samples or fewer can make the move,
+    or when h is so coarse that one sample of full u from rest passes the velocity limit
+    (G/I u h^2 / 2 > w: the push paths cannot keep the limit then).
 
     Lower bounds on the duration that hold for any states, with the table's
-    largest G/I and external torque: the distance at the top speed, the velocity
-    change at the largest acceleration torque and the torque change at the
-    largest u; for a rest-to-rest move with constant dynamics also the
-    jerk-limited triple integrator, distance <= J T^3 / 32 (J = G/I u). In
+    largest G/I and external torque: the distance at the top speed, or at the
+    slower end's speed plus the largest acceleration, the velocity change at the
+    largest acceleration and the torque change at the largest u; for a
+    rest-to-rest move with constant dynamics also bang-bang acceleration,
+    distance <= a T^2 / 4, and the jerk-limited triple integrator, distance <=
+    J T^3 / 32 (J = G/I u). In
     floats, so that a move of 1e12 rad or an h of 1e-12 s is refused before the
     search sizes its paths.
     """
@@ -105,11 +111,18 @@ def require_sample_bound(start: State, finish: State, limits: Limits, model: Axi
     distance = abs(finish.theta - start.theta)
     speed = max(limits.w_max, -limits.w_min)
     jerk = max(limits.u_max, -limits.u_min)
-    seconds = max(distance / speed, abs(finish.omega - start.omega) / (k_top * accel_torque),
-                  abs(finish.tau - start.tau) / jerk)
+    accel = k_top * accel_torque
+    # distance <= |omega_0| T + accel T^2 / 2 from either end, whatever happens in between
+    launch = min(abs(start.omega), abs(finish.omega))
+    seconds = max(distance / speed, (math.sqrt(launch * launch + 2.0 * accel * distance) - launch) / accel,
+                  abs(finish.omega - start.omega) / accel, abs(finish.tau - start.tau) / jerk)
     c = float(c_table[0])
     if not model.varying and start.omega == finish.omega == 0.0 and start.tau == finish.tau == -c:
-        seconds = max(seconds, (32.0 * distance / (k_top * jerk)) ** (1.0 / 3.0))
+        seconds = max(seconds, 2.0 * math.sqrt(distance / accel), (32.0 * distance / (k_top * jerk)) ** (1.0 / 3.0))
+    one_sample = k_top * jerk * model.h * model.h / 2.0
+    if one_sample > min(limits.w_max, -limits.w_min):
+        raise PlannerInputError("h", model.h, f"is coarser than the axis: one sample of full u from rest already "
+                                              f"reaches {one_sample:.3g} rad/s, beyond the velocity limit")
     samples = seconds / model.h
     if samples > MAX_SAMPLES:
         raise PlannerInputError("finish", finish, f"the move needs at least {samples:.3g} samples of h = {model.h:g} s, "

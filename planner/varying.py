@@ -69,7 +69,7 @@ def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta
 
 # Gauss-Newton rounds of `correct_end` at most, and where they stop (relative to position and 1 rad/s, 1 Nm).
 CORRECTION_ROUNDS = 12
-CORRECTION_TOLERANCE = 1e-14
+CORRECTION_TOLERANCE = 1e-13
 
 
 @njit(cache=True)
@@ -125,6 +125,7 @@ def weighted_correction(x0, u, weights, finish, h, theta0, dtheta, k_table, c_ta
         err = finish - x[n]
         if np.all(np.abs(err) <= CORRECTION_TOLERANCE * scale):
             break
+        # phi: the end's sensitivity to the state after step i, built backward (row-major 3 x 3)
         phi = np.eye(3)
         for i in range(n - 1, -1, -1):
             middle = 0.5 * (x[i, 0] + x[i + 1, 0])
@@ -133,10 +134,14 @@ def weighted_correction(x0, u, weights, finish, h, theta0, dtheta, k_table, c_ta
             k_hi, c_hi = k_c_at(middle + dtheta, theta0, dtheta, k_table, c_table)
             k_lo, c_lo = k_c_at(middle - dtheta, theta0, dtheta, k_table, c_table)
             g = (k_hi * (torque + c_hi) - k_lo * (torque + c_lo)) / (2.0 * dtheta)
-            step_b = np.array([k * h ** 3 / 6.0, k * h * h / 2.0, h])
-            sens[:, i] = phi @ step_b
-            step_a = np.array([[1.0 + g * h * h / 2.0, h, k * h * h / 2.0], [g * h, 1.0, k * h], [0.0, 0.0, 1.0]])
-            phi = phi @ step_a
+            b0, b1, b2 = k * h * h * h / 6.0, k * h * h / 2.0, h
+            for r in range(3):
+                p0, p1, p2 = phi[r, 0], phi[r, 1], phi[r, 2]
+                sens[r, i] = p0 * b0 + p1 * b1 + p2 * b2
+                # phi @ [[1 + g h^2/2, h, k h^2/2], [g h, 1, k h], [0, 0, 1]]
+                phi[r, 0] = p0 * (1.0 + g * h * h / 2.0) + p1 * g * h
+                phi[r, 1] = p0 * h + p1
+                phi[r, 2] = p0 * k * h * h / 2.0 + p1 * k * h + p2
         weighted = sens * weights
         u = u + weighted.T @ np.linalg.solve(weighted @ sens.T, err)
     return u

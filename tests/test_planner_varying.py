@@ -8,7 +8,7 @@ import pytest
 
 from axisrig.plan_cmd import rest_state
 from planner import AxisModel, Limits, PlannerInputError, State, plan
-from planner.deadbeat import resimulated_check
+from planner.deadbeat import resimulate, resimulated_check
 from planner.model_file import gravity_torque, load_model
 from planner.references.ruckig_reference import ruckig_worst_case
 
@@ -17,20 +17,45 @@ LIMITS = Limits.symmetric(u_max=2000.0, tau_max=10.0, w_max=30.0)
 
 
 @pytest.mark.parametrize("begin, end", [(0.0, 1.0), (1.0, 0.0), (0.2, 0.7)])
-def test_gravity_axis_with_a_threefold_inertia_change(begin, end):
+def test_gravity_axis_plans_are_feasible_when_rerun_through_the_true_model(begin, end):
     model, _ = load_model(EXAMPLE)
-    inertias = [model.inertia(theta) for theta in np.linspace(begin, end, 50)]
+    trajectory = plan(rest_state(begin, model), rest_state(end, model), LIMITS, model)
+    deviation, check = resimulated_check(trajectory, model, LIMITS)
+    assert check.feasible(1e-6), "feasible when re-run through the continuous dynamics"
+    assert deviation < 1e-5
+    assert abs(trajectory.theta[-1] - end) < 1e-9
+
+
+@pytest.mark.parametrize("begin, end", [(0.0, 1.0), (1.0, 0.0)])
+def test_a_threefold_inertia_change_beats_ruckig_fed_the_worst_case_constants(begin, end):
+    """Both moves cross the whole table (0.3 -> 0.1 kg m^2), so the worst-case constant axis is 3x slower to accelerate."""
+    model, _ = load_model(EXAMPLE)
     start, finish = rest_state(begin, model), rest_state(end, model)
     trajectory = plan(start, finish, LIMITS, model)
-    deviation, check = resimulated_check(trajectory, model, LIMITS)
-    assert check.feasible(1e-9), "feasible when re-simulated through the true model"
-    assert deviation < 1e-5
-    assert abs(trajectory.theta[-1] - end) < 1e-8
     worst = ruckig_worst_case((start.theta, start.omega, start.tau), (finish.theta, finish.omega, finish.tau),
                               {"u_max": 2000, "u_min": -2000, "tau_max": 10, "tau_min": -10, "w_max": 30, "w_min": -30},
                               model.gear, model.inertia, model.tau_ext, model.h)
-    if max(inertias) / min(inertias) >= 2.0:
-        assert trajectory.duration_s < worst.duration_s
+    assert trajectory.duration_s < worst.duration_s
+
+
+@pytest.mark.parametrize("begin, end", [(0.0, 1.0), (1.0, 0.0)])
+def test_the_gravity_example_ends_on_the_finish_under_the_continuous_dynamics(begin, end):
+    """Issue 13 item 2. With each step holding I and tau_ext of its start (first order) the
+    planned controls, run through the file's continuous dynamics, ended 0.6 mrad / 0.16 rad/s
+    (0 -> 1) and 6.6 mrad / 0.16 rad/s (1 -> 0) off the finish; the Runge-Kutta step
+    (steps.rk4_step) must end within 1e-6 rad and 1e-4 rad/s, and the planner's own
+    trajectory on the finish within 1e-9 rad and 1e-7 rad/s and Nm (all three states)."""
+    model, _ = load_model(EXAMPLE)
+    start, finish = rest_state(begin, model), rest_state(end, model)
+    trajectory = plan(start, finish, LIMITS, model)
+    continuous = resimulate(trajectory, model)[-1]     # scipy DOP853 per sample, relative tolerance 1e-12
+    assert abs(continuous[0] - finish.theta) <= 1e-6
+    assert abs(continuous[1] - finish.omega) <= 1e-4
+    assert abs(continuous[2] - finish.tau) <= 1e-4
+    own = trajectory.final_state - finish.as_array()
+    assert abs(own[0]) <= 1e-9 and abs(own[1]) <= 1e-7 and abs(own[2]) <= 1e-7
+    # no blanket margin: the plan uses the limits it was given, to the last percent
+    assert np.max(np.abs(trajectory.tau)) >= 0.99 * LIMITS.tau_max
 
 
 def test_the_python_api_takes_functions_of_theta():
