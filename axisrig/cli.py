@@ -8,6 +8,7 @@ line on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from axisrig.errors import UserError, user_error_types
@@ -29,6 +30,12 @@ SUBCOMMAND_MODULES = [
 
 class _OneLineParser(argparse.ArgumentParser):
     """argparse prints usage plus the error; we want one line and exit 2."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # Python 3.11 takes "-0.1,-0.7,0" (a value of --xyz, --start, --from) for an unknown option: only
+        # "-1" or "-.5" whole read as numbers. Any "-digit" start is a value, as Python 3.13 reads it.
+        self._negative_number_matcher = re.compile(r"-\.?\d")
 
     def error(self, message: str):  # noqa: D401 - argparse API
         raise UserError(f"{self.prog}: {message}")
