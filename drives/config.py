@@ -162,6 +162,8 @@ def load_config(path: str | Path) -> RigConfig:
         text = path.read_text()
     except OSError as error:
         raise ConfigError("config", str(path), f"cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise ConfigError("config", str(path), "cannot be read (not UTF-8 text)") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as error:

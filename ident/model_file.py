@@ -162,6 +162,8 @@ def read_axis_model(path: str | Path) -> dict:
         data = yaml.safe_load(Path(path).read_text())
     except OSError as error:
         raise BadDataError(f"{path}: cannot read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise BadDataError(f"{path}: cannot read (not UTF-8 text)") from None
     if not isinstance(data, dict):
         raise BadDataError(f"{path}: an axis model file holds a mapping (inertia, gear, tau_ext, h, ...)")
     return data

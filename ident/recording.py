@@ -70,7 +70,7 @@ def read_recording(csv_path: str | Path) -> tuple[dict, dict]:
             reader = csv.reader(handle)
             header = next(reader)
             rows = [row for row in reader if len(row) == len(header)]  # a torn last line is dropped
-    except (OSError, StopIteration, json.JSONDecodeError) as error:
+    except (OSError, StopIteration, UnicodeDecodeError, json.JSONDecodeError) as error:
         raise BadDataError(f"{csv_path}: not a readable recording ({error})") from None
     data = np.array(rows, dtype=float).reshape(-1, len(header))
     return {name: data[:, i] for i, name in enumerate(header)}, sidecar

@@ -47,6 +47,8 @@ def load_columns(path: str | Path, names: list[str]) -> list[np.ndarray]:
                     values.append(_number(row[name], path, line, name, names))
     except OSError as error:
         raise BadDataError(f"{path}: cannot read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise BadDataError(f"{path}: cannot read (not UTF-8 text)") from None
     return [np.asarray(values, dtype=float) for values in columns]
 
 

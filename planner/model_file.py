@@ -34,6 +34,8 @@ def read_yaml(field: str, path: str):
             return yaml.safe_load(f)
     except OSError as error:
         raise PlannerInputError(field, path, f"cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise PlannerInputError(field, path, "cannot be read (not UTF-8 text)") from None
     except yaml.YAMLError as error:
         raise PlannerInputError(field, path, f"is not valid YAML ({str(error).splitlines()[0]})") from None
 

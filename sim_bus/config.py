@@ -193,6 +193,8 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
             data = yaml.safe_load(path.read_text()) or {}
         except OSError as error:
             raise SimConfigError("config", str(path), f"cannot be read: {error.strerror}") from None
+        except UnicodeDecodeError:
+            raise SimConfigError("config", str(path), "cannot be read: not UTF-8 text") from None
         except yaml.YAMLError as error:
             raise SimConfigError("config", str(path), f"is not valid YAML: {error}") from None
     if not isinstance(data, dict):

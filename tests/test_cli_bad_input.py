@@ -1,0 +1,42 @@
+"""Bad user input ends in one line on stderr naming the field or file and the rule, exit code 2.
+
+Each case is one a QA pass found ending in a traceback or accepted (/tmp/qa_findings.md): files
+that are not UTF-8 text, result paths that are files, negative or NaN durations, made-up nodes,
+unknown --batch keys.
+"""
+import pytest
+
+from axisrig.cli import main
+
+NOT_UTF8 = b"\xff\xfe axes: [\x80]\n"
+
+
+def refused(capsys, *argv) -> str:
+    """The one stderr line of a command that must refuse its input (exit 2, nothing on stdout)."""
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert code == 2, (code, out, err)
+    assert out == "" and len(err.strip().splitlines()) == 1, err
+    return err
+
+
+@pytest.fixture
+def binary_file(tmp_path):
+    path = tmp_path / "bytes.yaml"
+    path.write_bytes(NOT_UTF8)
+    return path
+
+
+@pytest.mark.parametrize("argv", [
+    ["drives", "scan", "--sim", "--config"],
+    ["stream", "--sim", "--axis", "1", "--to", "0.05", "--config"],
+    ["session", "--sim", "--out", "unused", "--config"],
+    ["sim", "--duration", "0.1", "--config"],
+    ["plan", "--to", "0.05", "--model"],
+    ["plan", "--robot", "--waypoints"],
+    ["ident", "fit", "--h", "1e-4", "--order", "2", "--input"],
+    ["ident", "pendulum", "--mass", "1", "--l-mass", "0.3", "--swing"],
+], ids=lambda argv: " ".join(argv[:2]))
+def test_a_file_that_is_not_utf8_is_named_not_a_traceback(capsys, binary_file, argv):
+    err = refused(capsys, *argv, binary_file)
+    assert str(binary_file) in err and "UTF-8" in err
