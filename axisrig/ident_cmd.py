@@ -207,8 +207,7 @@ def run_prbs(args) -> int:
     from ident.prbs_session import PrbsSettings
 
     settings = PrbsSettings(amplitude_nm=args.amplitude, hold_samples=args.hold, samples=args.samples,
-                            records=args.records, seed=args.seed, k_nm_per_rad=args.k,
-                            damping_nm_s_per_rad=args.damping)
+                            records=args.records, seed=args.seed)
     return _run_experiment(args, prbs_experiment, settings, _prbs_lines)
 
 
@@ -305,8 +304,6 @@ def register(subparsers) -> None:
     prbs.add_argument("--samples", type=int, default=defaults.samples, help="samples per record")
     prbs.add_argument("--records", type=int, default=defaults.records)
     prbs.add_argument("--seed", type=int, default=defaults.seed, help="PRBS register start state")
-    prbs.add_argument("--k", type=float, default=defaults.k_nm_per_rad, help="mean shift of Eq. 3.1, Nm/rad")
-    prbs.add_argument("--damping", type=float, default=defaults.damping_nm_s_per_rad, help="Nm s/rad (0: Eq. 3.1)")
 
     oscillation = _experiment_parser(commands, "oscillation", "inertia from a sinusoidal oscillation (Eq. 2.26)",
                                      run_oscillation)

@@ -62,7 +62,10 @@ def check_trajectory(name: str, trajectory, axis: AxisConfig) -> None:
     _within(f"{name}.theta", theta, lim.position_min, lim.position_max, "rad", "position limits")
     _within(f"{name}.tau", tau, lim.tau_min, lim.tau_max, "Nm", "torque limits")
     _within(f"{name}.omega", np.diff(theta) / h, lim.omega_min, lim.omega_max, "rad/s", "velocity limits")
-    _within(f"{name}.u", np.diff(tau) / h, lim.u_min, lim.u_max, "Nm/s", "torque rate limits")
+    # The planner's torque-rate limit u bounds planned torques; an experiment's excitation (a PRBS
+    # of torque steps) says torque_rate_limited = False and is bounded by the torque limit only.
+    if getattr(trajectory, "torque_rate_limited", True):
+        _within(f"{name}.u", np.diff(tau) / h, lim.u_min, lim.u_max, "Nm/s", "torque rate limits")
 
 
 def _within(field: str, values: np.ndarray, low: float, high: float, unit: str, what: str) -> None:

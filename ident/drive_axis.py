@@ -1,9 +1,11 @@
 """The experiments' axis interface on one drive of a `drives.Rig` (the rig, or sim_bus's SimRig).
 
-Torque mode is CiA 402 cyclic synchronous torque (0x6060 = 10) with the
-target torque 0x6071 written per PRBS bit; position mode is the rig's
-buffered stream (mode 8), which traces the whole motion. Trace signals
-(drives/PROTOCOL.md): 1 position, 2 velocity, 3 torque reference, 4 torque actual.
+Every powered experiment is the rig's buffered stream (CiA 402 mode 8): the
+whole motion, targets and torque offsets per drive cycle, goes to the drive
+ahead of time, so it runs the same in lockstep and on a drive in real time,
+and the drive's position loop and following-error supervision keep the axis
+in range. Trace signals (drives/PROTOCOL.md): 1 position, 2 velocity,
+3 torque reference, 4 torque actual.
 """
 from __future__ import annotations
 
@@ -14,9 +16,8 @@ import numpy as np
 from drives.config import DRIVE_CYCLE_S
 from drives.stream import OffTarget, StreamOptions
 
-from ident.errors import ExperimentConfigError, ExperimentStopped
+from ident.errors import ExperimentConfigError
 
-CSP, CST = 8, 10
 TRACE_SIGNALS = (1, 2, 3, 4)
 TRACE_TICK_S = 1e-4
 PACE_S = 0.1  # longest run of drive time sent without waiting for the drive
@@ -24,11 +25,13 @@ PACE_S = 0.1  # longest run of drive time sent without waiting for the drive
 
 @dataclass(frozen=True)
 class Motion:
-    """What the rig's stream needs of a trajectory: targets and feedforward per drive cycle."""
+    """What the rig's stream needs of a trajectory: targets and feedforward per drive cycle.
+    The feedforward is the experiment's excitation (torque steps allowed), not a planned torque."""
 
     theta: np.ndarray
     tau: np.ndarray
     h: float = DRIVE_CYCLE_S
+    torque_rate_limited: bool = False
 
 
 def _trace_dict(t_s, data: np.ndarray) -> dict:
@@ -55,17 +58,15 @@ class DriveAxis:
         self.drive = rig.drive(node_id)
         self.scaling = rig.scalings[node_id]
         self.gear = self.scaling.gear
-        self.limits = rig.config.axis(node_id).limits
-        self._mode = CSP
         self._trace_sample_s = TRACE_TICK_S
 
     def state(self) -> tuple[float, float]:
         return (float(self.scaling.to_rad(self.drive.read_at(0x6064))),
                 float(self.scaling.to_rad(self.drive.read_at(0x606C))))
 
-    def arm_trace(self, sample_time_s: float, samples: int) -> None:
+    def arm_trace(self, sample_time_s: float, samples: int, trigger_mode: int = 0) -> None:
         ticks = int(round(sample_time_s / TRACE_TICK_S))
-        self.drive.configure_trace(list(TRACE_SIGNALS), ticks, samples, trigger_mode=0)
+        self.drive.configure_trace(list(TRACE_SIGNALS), ticks, samples, trigger_mode)
         self.drive.arm_trace()
         self._trace_sample_s = ticks * TRACE_TICK_S
 
@@ -73,33 +74,13 @@ class DriveAxis:
         data = self.drive.upload_trace(len(TRACE_SIGNALS))
         return _trace_dict(self._trace_sample_s * np.arange(len(data)), data)
 
-    def _set_mode(self, mode: int) -> None:
-        if self._mode != mode:
-            self.drive.set_mode(mode)
-            self._mode = mode
-
-    def apply_torque(self, tau_nm: float, cycles: int) -> tuple[float, float]:
-        if self._mode != CST:
-            self.drive.write_at(0x6071, 0, 0)
-            self._set_mode(CST)
-            self.drive.enable()
-        self.drive.write_at(0x6071, 0, int(self.scaling.to_per_mille(tau_nm)))
-        self.rig.settle(cycles * self.cycle_s)
-        theta, omega = self.state()
-        # Torque mode has no position limit of its own: the experiment keeps the axis in range.
-        if not self.limits.position_min <= theta <= self.limits.position_max:
-            self.drive.quick_stop()
-            raise ExperimentStopped(
-                f"node {self.node_id}: the axis reached {theta:.4f} rad, outside its position range "
-                f"[{self.limits.position_min:g}, {self.limits.position_max:g}] rad; quick-stopped "
-                "(lower the amplitude or raise the mean shift k / damping)")
-        return theta, omega
-
-    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
-        self._set_mode(CSP)
+    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray,
+               trace_sample_s: float | None = None) -> dict[str, np.ndarray]:
+        if trace_sample_s is not None:  # our own trace, started by the stream's start (trigger mode 3)
+            self.arm_trace(trace_sample_s, int(round(len(theta_rad) * self.cycle_s / trace_sample_s)), trigger_mode=3)
         # the experiment's own feedforward only: it measures what the axis model leaves out
-        options = StreamOptions(trace_signals=TRACE_SIGNALS, log=lambda line: None, settle_s=0.0,
-                                model_feedforward=False)
+        options = StreamOptions(trace_signals=None if trace_sample_s else TRACE_SIGNALS, log=lambda line: None,
+                                settle_s=0.0, model_feedforward=False)
         result = self.rig.stream({self.node_id: Motion(np.asarray(theta_rad, float), np.asarray(tau_ff_nm, float))},
                                  options)
         outcome = result.axes[self.node_id]
@@ -107,6 +88,8 @@ class DriveAxis:
             raise KeyboardInterrupt
         if result.stopped_by and not _only_settling(result, outcome, len(theta_rad) - 1):
             raise ExperimentConfigError(f"node {self.node_id}: the experiment's motion stopped: {result.stopped_by}")
+        if trace_sample_s is not None:
+            return self.upload_trace()
         # The stream's trace starts one tick after the stream; t_s = 0 at its first cycle.
         data = np.column_stack([outcome.trace[name] for name in
                                 ("position_rad", "velocity_rad_s", "torque_reference_nm", "torque_actual_nm")])

@@ -25,7 +25,3 @@ class NoContinuousModelError(IdentError):
 
 class ExperimentConfigError(IdentError):
     """An experiment setting outside its allowed range."""
-
-
-class ExperimentStopped(IdentError):
-    """An experiment stopped the axis because it left its allowed range."""

@@ -30,17 +30,16 @@ class ExperimentAxis(Protocol):
         """The arm's angle and speed now (rad, rad/s)."""
 
     def arm_trace(self, sample_time_s: float, samples: int) -> None:
-        """Start the drive's trace at sample_time_s (for torque-mode experiments)."""
+        """Start the drive's trace at sample_time_s (for the free swing)."""
 
     def upload_trace(self) -> dict[str, np.ndarray]:
         """Stop the armed trace and return what it holds."""
 
-    def apply_torque(self, tau_nm: float, cycles: int) -> tuple[float, float]:
-        """Torque mode: hold the torque reference for `cycles` drive cycles; return (theta, omega) after."""
-
-    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray) -> dict[str, np.ndarray]:
-        """Position mode: one target angle and torque feedforward per drive cycle, starting where the
-        axis stands; returns the trace of the whole motion (sample time chosen by the drive)."""
+    def follow(self, theta_rad: np.ndarray, tau_ff_nm: np.ndarray,
+               trace_sample_s: float | None = None) -> dict[str, np.ndarray]:
+        """Position mode: one target angle and torque feedforward (offset) per drive cycle, starting
+        where the axis stands, streamed ahead to the drive; returns the trace of the whole motion
+        (at trace_sample_s, or a sample time chosen by the drive when None)."""
 
     def swing(self, duration_s: float, sample_time_s: float) -> dict[str, np.ndarray]:
         """Power stage off (no holding brake) for duration_s: the free swing, traced."""

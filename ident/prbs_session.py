@@ -1,12 +1,19 @@
 """PRBS identification session (thesis 3.2, 4.5): excite, record, fit LS and IV, validate, choose.
 
-Excitation, Eq. 3.1 with an optional damping term:
+Excitation: the PRBS as a torque offset in the drive's buffered stream,
 
-    tau_ref = tau_amp * prbs - k (theta - theta_rest) - d omega
+    tau_offset = tau_amp * prbs    (each bit held 72 samples of 0.1 ms = 18 drive cycles)
 
-updated once per PRBS bit (hold 72 samples of 0.1 ms = 18 drive cycles), so
-the axis stays near theta_rest; d = 0 is Eq. 3.1 exactly. The drive's trace
-records torque reference and actual torque at 0.1 ms; those are u and y.
+while the drive's own position loop holds the arm at theta_rest. The thesis
+(Eq. 3.1) closed a weak spring k (theta - theta_rest) on the host once per bit;
+that needs the drive to wait for the host between bits. A drive that runs in
+real time runs on between the host's SDOs, and the host's loop ran the arm away.
+The whole sequence is known ahead, so it goes into the stream ahead of time; the
+drive applies one value per cycle on its own clock, its position loop does the
+centering, and its following-error supervision stops a runaway. The drive's
+trace records torque reference (the loop's output plus the offset) and actual
+torque at 0.1 ms from the stream's start; those are u and y (the current loop
+is identified from what the drive applied, not from what was asked).
 As in the thesis: LS of orders 1..4 and 30 on record 1, IV of orders 1..3
 with instruments from the order-30 model on record 2, every model validated
 on record 3; the chosen model is the lowest-order IV model whose
@@ -29,7 +36,8 @@ from ident.report import model_dict, validation_dict
 from ident.signals import aligned, checked_signals
 from ident.validation import select_order, validate
 
-COMMAND_COLUMNS = ["t_s", "prbs", "tau_cmd_nm", "theta_rad", "omega_rad_s"]
+COMMAND_COLUMNS = ["t_s", "prbs", "tau_offset_nm", "theta_target_rad"]  # per bit, as streamed
+TAIL_S = 0.02  # held without offset after the PRBS: the trace is full when the stream ends, also in real time
 
 
 @dataclass(frozen=True)
@@ -40,9 +48,7 @@ class PrbsSettings:
     samples: int = 20000               # per record (2 s at 0.1 ms)
     records: int = 3                   # thesis: three series at 0.5 Nm
     seed: int = 1                      # LFSR start state of record 1 (record i: seed + i - 1)
-    k_nm_per_rad: float = 5.0          # mean shift of Eq. 3.1
-    damping_nm_s_per_rad: float = 0.3  # 0 = Eq. 3.1 exactly
-    tau_limit_nm: float = 2.0          # the command is clipped to +-this
+    tau_limit_nm: float = 2.0          # the offset must stay below this (room for the position loop)
 
     def checked(self, cycle_s: float) -> int:
         """Drive cycles per PRBS bit, or ExperimentConfigError."""
@@ -51,8 +57,6 @@ class PrbsSettings:
                 f"amplitude_nm {self.amplitude_nm} must be > 0 and below tau_limit_nm {self.tau_limit_nm}")
         if self.records < 2 or self.samples < 1000:
             raise ExperimentConfigError(f"records {self.records} must be >= 2 and samples {self.samples} >= 1000")
-        if self.k_nm_per_rad < 0 or self.damping_nm_s_per_rad < 0:
-            raise ExperimentConfigError("k_nm_per_rad and damping_nm_s_per_rad must be >= 0")
         cycles = self.hold_samples * self.sample_time_s / cycle_s
         if self.hold_samples < 1 or abs(cycles - round(cycles)) > 1e-9 or round(cycles) < 1:
             raise ExperimentConfigError(
@@ -63,31 +67,31 @@ class PrbsSettings:
 
 def record_prbs(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str | Path,
                 progress: Progress = no_progress) -> list[Path]:
-    """Run settings.records PRBS records; returns the trace CSV paths (columns TRACE_COLUMNS)."""
+    """Run settings.records PRBS records; returns the trace CSV paths (columns TRACE_COLUMNS).
+
+    Each record's commands (one row per bit) are written before it is streamed: they are
+    the plan, whole; the trace is what the drive applied and measured."""
     cycles_per_bit = settings.checked(axis.cycle_s)
-    bits_per_record = -(-settings.samples // settings.hold_samples) + 1
-    theta_rest, _ = axis.apply_torque(0.0, 1)
+    cycles = -(-settings.samples * cycles_per_bit // settings.hold_samples)   # drive cycles per record
+    bits_per_record = -(-cycles // cycles_per_bit)
+    theta_rest, _ = axis.state()
     paths = []
     for record in range(settings.records):
         name = f"prbs_{record + 1}"
         meta = {**asdict(settings), "experiment": "prbs", "record": record + 1, "theta_rest_rad": theta_rest}
         bits = prbs_bits(bits_per_record, seed=settings.seed + record)
         with RecordingWriter(out_dir, f"{name}_commands", COMMAND_COLUMNS, meta) as commands:
-            axis.arm_trace(settings.sample_time_s, settings.samples)
-            theta, omega = axis.apply_torque(0.0, 1)
             for index, bit in enumerate(bits):
-                tau = settings.amplitude_nm * bit - settings.k_nm_per_rad * (theta - theta_rest) \
-                    - settings.damping_nm_s_per_rad * omega
-                tau = float(np.clip(tau, -settings.tau_limit_nm, settings.tau_limit_nm))
-                t = (1 + index * cycles_per_bit) * axis.cycle_s
-                commands.append({"t_s": t, "prbs": bit, "tau_cmd_nm": tau, "theta_rad": theta, "omega_rad_s": omega})
-                theta, omega = axis.apply_torque(tau, cycles_per_bit)
-                progress(record * bits_per_record + index + 1, settings.records * bits_per_record)
-            trace = axis.upload_trace()
-        axis.apply_torque(0.0, 1)
+                commands.append({"t_s": index * cycles_per_bit * axis.cycle_s, "prbs": bit,
+                                 "tau_offset_nm": settings.amplitude_nm * bit, "theta_target_rad": theta_rest})
+            tail = np.zeros(int(round(TAIL_S / axis.cycle_s)))
+            tau = np.concatenate((settings.amplitude_nm * np.repeat(bits, cycles_per_bit)[:cycles], tail))
+            trace = axis.follow(np.full(len(tau), theta_rest), tau, trace_sample_s=settings.sample_time_s)
+        trace = {column: values[:settings.samples] for column, values in trace.items()}
         with RecordingWriter(out_dir, name, TRACE_COLUMNS, meta) as writer:
             writer.append(trace)
         paths.append(writer.csv_path)
+        progress(record + 1, settings.records)
     return paths
 
 

@@ -2,9 +2,10 @@
 
 Per axis, in DIR/axisN/ (thesis 3.1, 3.2, 4.3-4.5):
 
-1. `prbs`: PRBS torque excitation (Eq. 3.1), LS of orders 1-4 and 30 beside IV of
-   orders 1-3, every model's residual tests on the third record; the current
-   loop is the lowest-order IV model whose cross-correlation test passes.
+1. `prbs`: PRBS torque excitation (offsets in the drive's stream, see prbs_session),
+   LS of orders 1-4 and 30 beside IV of orders 1-3, every model's residual tests on
+   the third record; the current loop is the lowest-order IV model whose
+   cross-correlation test passes.
 2. `oscillation`: inertia from the torque of a sine (Eq. 2.26), per frequency; at the
    lowest-variance one, Eq. 2.26 on the torque's fundamental per period (blind to the
    harmonics friction puts in the motion), with the standard error over the periods.

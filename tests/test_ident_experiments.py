@@ -58,15 +58,9 @@ class PlantAxis:
         rows, self.trace = np.array(self.trace["rows"]), None
         return dict(zip(["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"], rows.T))
 
-    def apply_torque(self, tau_nm, cycles):
-        self.bank.cmd[0, sim.C_MODE] = sim.TORQUE
-        self.bank.cmd[0, sim.C_TCMD] = tau_nm
-        for _ in range(cycles):
-            self._cycle()
-        return self.state()
-
-    def follow(self, theta_rad, tau_ff_nm):
-        self.arm_trace(self.cycle_s, len(theta_rad))
+    def follow(self, theta_rad, tau_ff_nm, trace_sample_s=None):
+        sample_s = trace_sample_s or self.cycle_s
+        self.arm_trace(sample_s, int(round(len(theta_rad) * self.cycle_s / sample_s)))
         self.bank.cmd[0, sim.C_MODE] = sim.POSITION
         speeds = np.diff(theta_rad, prepend=theta_rad[0]) / self.cycle_s
         for theta, speed, tau in zip(theta_rad, speeds, tau_ff_nm):
@@ -87,7 +81,7 @@ def model_entry(report, method, order):
 
 def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path):
     plant = AxisPlant(holding_brake=False, **NOISY)
-    paths = record_prbs(PlantAxis(plant, seed=3), PrbsSettings(), tmp_path)
+    paths = record_prbs(PlantAxis(plant, seed=4), PrbsSettings(), tmp_path)
     report, _, _ = fit_prbs(paths, 1e-4)
     truth = np.array([-plant.current_pole_2_rad_s, -plant.current_pole_1_rad_s])
     iv, ls = model_entry(report, "iv", 2), model_entry(report, "ls", 2)
@@ -97,7 +91,7 @@ def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path):
     assert report["chosen"] == {"method": "iv", "order": 2}
     data, sidecar = read_recording(paths[0])
     assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 20000
-    assert np.ptp(data["theta_rad"]) < 0.3  # Eq. 3.1's mean shift kept the arm near rest
+    assert np.ptp(data["theta_rad"]) < 0.05  # the drive's position loop held the arm near rest
 
 
 def test_oscillation_session_gives_the_simulated_inertia(tmp_path):
@@ -122,18 +116,19 @@ def test_recording_survives_an_interrupted_experiment(tmp_path):
     class Interrupting(PlantAxis):
         calls = 0
 
-        def apply_torque(self, tau_nm, cycles):
+        def follow(self, theta_rad, tau_ff_nm, trace_sample_s=None):
             self.calls += 1
-            if self.calls == 50:
+            if self.calls == 2:
                 raise KeyboardInterrupt
-            return super().apply_torque(tau_nm, cycles)
+            return super().follow(theta_rad, tau_ff_nm, trace_sample_s)
 
     with pytest.raises(KeyboardInterrupt):
-        record_prbs(Interrupting(AxisPlant(), seed=1), PrbsSettings(), tmp_path)
-    data, sidecar = read_recording(tmp_path / "prbs_1_commands.csv")
+        record_prbs(Interrupting(AxisPlant(), seed=1), PrbsSettings(samples=4000), tmp_path)
+    data, _ = read_recording(tmp_path / "prbs_1.csv")
+    assert len(data["tau_nm"]) == 4000      # record 1 finished and stays readable
+    data, sidecar = read_recording(tmp_path / "prbs_2_commands.csv")
     assert sidecar["status"] == "interrupted: KeyboardInterrupt"
-    # calls 1-2 settle at rest; bits 0..47 were commanded (and written) before call 50 broke off
-    assert len(data["tau_cmd_nm"]) == 48
+    assert len(data["tau_offset_nm"]) == -(-4000 // 72)  # record 2's plan, every bit of it
 
 
 def test_axis_model_file_holds_what_identification_found(tmp_path):

@@ -89,14 +89,15 @@ def test_free_swing_of_the_simulated_arm_gives_its_inertia_and_the_recording_giv
     assert again["I_pivot"] == swing["I_pivot"]
 
 
-def test_prbs_that_drives_the_axis_out_of_range_is_stopped_and_keeps_its_recording(capsys, tmp_path, rig_file):
-    # Without the mean shift of Eq. 3.1 (k = 0, no damping) the axis drifts away.
-    code = main(["ident", "prbs", "--sim", "--config", rig_file, "--out", str(tmp_path), "--amplitude", "1.5",
-                 "--k", "0", "--damping", "0", "--json"])
+def test_a_prbs_beyond_the_axis_torque_limit_is_refused_before_it_moves_and_keeps_its_plan(capsys, tmp_path):
+    # The PRBS goes to the drive ahead of time as torque offsets: the stream's limit check sees all of it.
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(RIG.replace("tau_max: 2.0", "tau_max: 1.0"))
+    code = main(["ident", "prbs", "--sim", "--config", str(rig), "--out", str(tmp_path), "--amplitude", "1.5",
+                 "--json"])
     err = capsys.readouterr().err
-    assert code == 2
-    assert "outside its position range [-1, 1] rad; quick-stopped" in err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "axis1.tau[0] = -1.5: outside the torque limits [-1, 1] Nm" in err  # the first bit is -1
     sidecar = json.loads((tmp_path / "prbs_1_commands.json").read_text())
-    lines = (tmp_path / "prbs_1_commands.csv").read_text().splitlines()
-    assert sidecar["status"] == "interrupted: ExperimentStopped"
-    assert sidecar["rows"] == len(lines) - 1 > 10  # every bit commanded until the stop
+    assert sidecar["status"] == "interrupted: TrajectoryError"
+    assert not (tmp_path / "prbs_1.csv").exists()

@@ -14,6 +14,7 @@ import sys
 import threading
 
 import canopen
+import numpy as np
 import pytest
 import yaml
 
@@ -23,6 +24,7 @@ from drives.errors import ConfigError
 from drives.rig import Rig
 from drives.stream import StreamOptions
 from drives.trajectory_file import join
+from ident.recording import read_recording
 from planner import State, plan
 
 START_TIMEOUT_S = 120.0   # imports and the simulation's compiled kernel on a busy CI machine
@@ -110,6 +112,21 @@ def test_four_axes_stream_across_processes_in_real_time_without_underrun(served,
     assert summary["realtime"] and summary["duration_s"] >= STREAM_S
     assert summary["underruns"] == 0 and summary["lost_setpoints"] == 0
     assert 0 < summary["lowest_buffer_level"] <= summary["buffer"]["target_setpoints"]
+
+
+def test_prbs_across_processes_stays_at_rest_and_finds_the_current_loop(served, tmp_path, capsys):
+    """The PRBS runs in real time from the drive's buffer (it ran away when the host closed its loop per bit)."""
+    _, first = served
+    path = rig_file(tmp_path, first["bus"])
+    assert main(["ident", "prbs", "--config", str(path), "--axis", "1", "--out", str(tmp_path),
+                 "--samples", "4000", "--records", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    iv = next(m for m in report["models"] if (m["method"], m["order"]) == ("iv", 2))
+    assert sorted(iv["continuous"]["poles"]) == pytest.approx([-7383.0, -284.3], rel=0.03)  # sim_bus default loop
+    for record in ("prbs_1", "prbs_2"):
+        data, sidecar = read_recording(tmp_path / f"{record}.csv")
+        assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 4000
+        assert np.ptp(data["theta_rad"]) < 0.05     # the drive's position loop held the arm at rest
 
 
 def test_the_next_host_finds_the_rig_as_the_last_one_left_it(served, tmp_path, capsys):
