@@ -33,6 +33,9 @@ def test_bench_prints_the_table_then_one_json_object(bench_output):
         for planner in ("lock-to-first", "ruckig"):
             assert any(line.split()[:2] == [group, planner] for line in lines[:-1])
     assert report["settings"]["random_cases"] == 3 and report["settings"]["moving_cases"] == 3
+    varying = report["varying"]   # the example's two moves and 3 random varying models
+    assert varying["cases"] == 5 and varying["target"] in ("PASS", "FAIL")
+    assert varying["failed"] + len(varying["infeasible_continuous"]) <= varying["cases"]
     assert report["settings"]["seed"] == 5
     assert report["settings"]["lp"] is False
     assert len(report["slowest"]) == 3 and any(line.startswith("slowest lock to first: ") for line in lines)

@@ -190,6 +190,73 @@ def scaling_rows(repeats: int) -> list[dict]:
     return rows
 
 
+# Varying-dynamics group: the example axis' two moves and this many seeded random varying models.
+VARYING_RANDOM_CASES = 30
+VARYING_TARGET_MEDIAN_S = 1e-3   # issue 13 item 2: median <= 1 ms
+# A varying plan re-run through the continuous dynamics may pass a limit it touches by this much
+# (relative): the planner's Runge-Kutta step is within ~1e-7 of them (tests/test_planner_varying.py).
+CONTINUOUS_TOLERANCE = 1e-5
+CONTINUOUS_END = np.array([1e-6, 1e-4, 1e-4])   # rad, rad/s, Nm: issue 13 must-show 2
+EXAMPLE_AXIS = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "gravity_axis.yaml")
+
+
+def varying_cases(n_cases: int, seed: int) -> list[tuple[str, State, State, Limits, AxisModel]]:
+    """(id, start, finish, limits, model): examples/gravity_axis.yaml's 0 -> 1 and 1 -> 0 rad, then random
+    axes (random_cases' ranges) whose inertia changes up to 3x either way along the move (a table) under a
+    gravity load of up to half the torque limit; rest to rest under gravity."""
+    from planner.model_file import gravity_torque, load_model, table_function
+
+    model, _ = load_model(EXAMPLE_AXIS)
+    example = Limits.symmetric(2000.0, 10.0, 30.0)
+    cases = [(f"example {a:g}->{b:g}", rest(model, a), rest(model, b), example, model) for a, b in ((0.0, 1.0), (1.0, 0.0))]
+    rng = np.random.default_rng(seed)
+    for number, case in enumerate(random_cases(n_cases, seed)):
+        limits = Limits(**case.limits)
+        begin = float(rng.uniform(-1.0, 1.0))
+        end = begin + float(np.clip(case.finish[0] - case.start[0], -0.5, 0.5))
+        inertia = table_function("inertia", sorted((begin, end)) if begin != end else (begin, begin + 1.0),
+                                 [case.inertia, case.inertia * 3.0 ** rng.uniform(-1.0, 1.0)])
+        weight = rng.uniform(0.0, 0.5) * min(limits.tau_max, -limits.tau_min) * case.gear
+        axis = AxisModel(inertia=inertia, gear=case.gear, tau_ext=gravity_torque(weight / 9.81, 1.0, case.gear), h=case.h)
+        cases.append((f"varying-{number}", rest(axis, begin), rest(axis, end), limits, axis))
+    return cases
+
+
+def rest(model: AxisModel, theta: float) -> State:
+    """At rest at theta: the torque that holds tau_ext."""
+    return State(theta, 0.0, -model.k_and_c(theta)[1])
+
+
+def varying_summary(n_cases: int, seed: int, repeats: int) -> dict:
+    """Planning time of the varying group and its feasibility under the continuous dynamics.
+
+    Feasible: the planned controls re-run through the model's own functions
+    (`deadbeat.resimulated_check`, scipy per sample) keep every limit within
+    CONTINUOUS_TOLERANCE and end within CONTINUOUS_END of the finish.
+    """
+    from planner.deadbeat import resimulate, resimulated_check
+
+    times, samples, infeasible, failures = [], [], [], []
+    for case_id, start, finish, limits, model in varying_cases(n_cases, seed):
+        try:
+            trajectory, time_s, _ = timed(lambda: plan(start, finish, limits, model), repeats)
+        except Exception as error:  # counted, not the end of the run
+            failures.append(f"{case_id}: {type(error).__name__}: {error}")
+            continue
+        times.append(time_s)
+        samples.append(trajectory.samples)
+        _, check = resimulated_check(trajectory, model, limits)
+        end = resimulate(trajectory, model)[-1] - finish.as_array()
+        if not check.feasible(CONTINUOUS_TOLERANCE) or np.any(np.abs(end) > CONTINUOUS_END):
+            infeasible.append(case_id)
+    median, p99 = _percentiles_s(times)
+    return {"cases": n_cases + 2, "failed": len(failures), "median_time_s": median, "p99_time_s": p99,
+            "slowest_time_s": max(times, default=None), "samples_median": float(np.median(samples)) if samples else None,
+            "infeasible_continuous": infeasible, "failures": failures,
+            "target": None if median is None else
+            ("PASS" if median <= VARYING_TARGET_MEDIAN_S and not infeasible and not failures else "FAIL")}
+
+
 def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeats: int = DEFAULT_REPEATS,
                   with_lp: bool = True, progress=lambda message: None) -> dict:
     """The whole benchmark as one dict (see `format_report`); progress(message) reports long phases."""
@@ -224,6 +291,7 @@ def run_benchmark(n_cases: int = DEFAULT_CASES, seed: int = DEFAULT_SEED, repeat
         "thesis_cases": [asdict(r) for r in groups["thesis"]],
         "summary": [summary_row(group, planner, members) for group, members in groups.items() for planner in PLANNERS],
         "scaling": scaling_rows(repeats),
+        "varying": varying_summary(min(n_cases, VARYING_RANDOM_CASES), seed, repeats),
         "failures": [asdict(r) for r in results if r.error],
         "slowest": [asdict(r) for r in sorted((r for r in results if r.plan_time_s is not None),
                                               key=lambda r: r.plan_time_s, reverse=True)[:SLOWEST_SHOWN]],
@@ -285,6 +353,12 @@ def format_report(report: dict) -> str:
                   "-" if r["time_ratio"] is None else f"{r['time_ratio'] / r['samples_ratio']:.2f}"]
                  for r in report["scaling"]]),
     ]
+    v = report["varying"]
+    parts += ["", f"varying dynamics (examples/gravity_axis.yaml's two moves + {v['cases'] - 2} seeded random varying "
+                  f"models), lock to first: median {_ms(v['median_time_s'])} ms, p99 {_ms(v['p99_time_s'])} ms, "
+                  f"slowest {_ms(v['slowest_time_s'])} ms, samples median {_text(v['samples_median'])}, "
+                  f"failed {v['failed']}, infeasible under the continuous dynamics {len(v['infeasible_continuous'])}, "
+                  f"target median <= {_ms(VARYING_TARGET_MEDIAN_S)} ms and all feasible: {_text(v['target'])}"]
     parts.append("slowest lock to first: " + ", ".join(
         f"{r['id']} {_ms(r['plan_time_s'])} ms ({r['samples']} samples)" for r in report["slowest"]))
     for failure in report["failures"][:5]:
