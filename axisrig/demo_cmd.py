@@ -16,6 +16,8 @@ import os
 import subprocess
 import sys
 
+from axisrig.out_folder import out_folder
+
 # Within the friction map the session measures (-0.1..0.1 rad): the identified friction applies.
 DEMO_MOVE_RAD = {1: 0.08, 2: -0.06, 3: 0.1, 4: -0.09}
 
@@ -49,6 +51,7 @@ def _planner_compiled_beside():
 def run(args) -> int:
     from axisrig.cli import main
 
+    out_folder("--out", args.out)
     session_dir = os.path.join(args.out, "session")
     print(f"1. Identifying every axis of the simulated rig (axisrig session --sim --out {session_dir}):")
     with _planner_compiled_beside():

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 
-from axisrig.errors import UserError
+from axisrig.out_folder import out_folder
 
 
 def register(subparsers) -> None:
@@ -23,10 +23,7 @@ def run(args) -> int:
 
     figures = FIGURES if args.figures is None else select_figures(args.figures.split(","))
     bound = None if args.max_samples is None else validate_bound(args.max_samples)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as error:  # a file of that name, or in its path, or no permission
-        raise UserError(f"--out = {args.out}: cannot be made a folder ({error.strerror})") from None
+    out_folder("--out", args.out)
     rows = reproduce(args.out, figures, bound)
     flagged = sum(row.disagrees for row in rows)
     print(f"{len(rows)} figures, {flagged} differing from the thesis by more than a factor of two: "

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from axisrig.drives_cmd import bus_errors, rig_config
+from axisrig.out_folder import out_folder
 
 
 def register(subparsers) -> None:
@@ -80,12 +81,13 @@ def run(args) -> int:
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config)
+    out = out_folder("--out", args.out)
     settings = session_settings(rig_data.get("session"), config.node_ids)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None
     terminal = sys.stderr.isatty()
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if terminal else (lambda line: None)
     with _open(args, config, rig_data) as (rig, opened):
-        result = run_session(rig, opened, rig_data, settings, Path(args.out), base_dir, truth, args.redo, say)
+        result = run_session(rig, opened, rig_data, settings, out, base_dir, truth, args.redo, say)
     if args.json:
         print(json.dumps(result))
     else:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from axisrig.out_folder import out_folder
 from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
@@ -185,7 +186,7 @@ def run(args) -> int:
         if isinstance(target, str):   # the whole file is checked before anything is sent
             from drives.setpoints import check_trajectory
             check_trajectory(config.axis(node).name, read_trajectory_csv(target), config.axis(node))
-    out = Path(args.out) if args.out else Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())
+    out = out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
     with open_rig(args, config, realtime=args.realtime) as rig:
         trajectories = _trajectories(rig, targets, args.repeat_for)
         replan = (_retargeted(rig, trajectories, new_targets, args.retarget_at, args.buffer or config.buffer_target_setpoints)
@@ -242,7 +243,7 @@ def _run_robot(args) -> int:
         lambda drawn_in: plan_request(robot_file, args.from_pose, args.to[0] if args.to else None, args.waypoints,
                                       drawn_in, DRIVE_CYCLE_S, None),
         args.ff, robot, limits, [config.axis(n).inertia for n in nodes], DRIVE_CYCLE_S)
-    out = Path(args.out) if args.out else Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())
+    out = out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
     sim = sim_section(robot_file, [t.theta[0] for t in trajectories], nodes)
     with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
         with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.errors import PlannerInputError
 from planner.model import Limits
 
 
@@ -100,14 +101,23 @@ def check_limits(omega, tau, u, k, c, h, limits: Limits) -> LimitCheck:
 
 
 def write_whole(path: str, write, binary: bool = False) -> None:
-    """Call write(file) on a temporary file in the same folder, then rename: whole or not at all."""
+    """Call write(file) on a temporary file in the same folder, then rename: whole or not at all.
+
+    A path that cannot hold the file (a file where a folder should be, a folder of that name, no
+    permission, a full disk) is the user's to fix: PlannerInputError naming it.
+    """
     folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(dir=folder, prefix=".", suffix=".part")
+    try:
+        os.makedirs(folder, exist_ok=True)
+        fd, temporary = tempfile.mkstemp(dir=folder, prefix=".", suffix=".part")
+    except OSError as error:
+        raise PlannerInputError("output file", path, f"cannot be written ({error.strerror}: {folder})") from None
     try:
         with os.fdopen(fd, "wb" if binary else "w") as f:
             write(f)
         os.replace(temporary, path)
-    except BaseException:
+    except BaseException as error:
         os.unlink(temporary)
+        if isinstance(error, OSError):
+            raise PlannerInputError("output file", path, f"cannot be written ({error.strerror})") from None
         raise

@@ -40,3 +40,23 @@ def binary_file(tmp_path):
 def test_a_file_that_is_not_utf8_is_named_not_a_traceback(capsys, binary_file, argv):
     err = refused(capsys, *argv, binary_file)
     assert str(binary_file) in err and "UTF-8" in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["session", "--sim", "--out"],
+    ["demo", "--out"],
+    ["stream", "--sim", "--axis", "1", "--to", "0.05", "--out"],
+], ids=lambda argv: argv[0])
+def test_an_out_folder_that_is_a_file_is_refused_before_the_rig_runs(capsys, tmp_path, argv):
+    existing = tmp_path / "results"
+    existing.write_text("a file, not a folder\n")
+    err = refused(capsys, *argv, existing)
+    assert f"--out = {existing}: cannot be made a folder" in err
+
+
+def test_a_csv_under_a_file_or_onto_a_folder_names_the_path(capsys, tmp_path):
+    existing = tmp_path / "results"
+    existing.write_text("a file, not a folder\n")
+    assert "cannot be written" in refused(capsys, "plan", "--to", "0.05", "--csv", existing / "x.csv")
+    assert f"{tmp_path}: cannot be written" in refused(capsys, "plan", "--to", "0.05", "--csv", tmp_path)
+    assert existing.read_text() == "a file, not a folder\n" and [p.name for p in tmp_path.iterdir()] == ["results"]
