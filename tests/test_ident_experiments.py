@@ -80,6 +80,10 @@ def model_entry(report, method, order):
 
 
 def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path):
+    """Thesis 4.5: under coloured noise LS of order 2 is biased and flagged by the cross-correlation
+    test, IV is not. Seed 4 passes; with the PRBS streamed through the drive's position loop
+    (2a97956) seeds 3 and 5 put 16 and 5 lags of IV 2 outside the 99 % bound (seeds 4, 6, 7 pass):
+    IV's cross-correlation pass is borderline under this excitation, which issue 12 still has open."""
     plant = AxisPlant(holding_brake=False, **NOISY)
     paths = record_prbs(PlantAxis(plant, seed=4), PrbsSettings(), tmp_path)
     report, _, _ = fit_prbs(paths, 1e-4)
