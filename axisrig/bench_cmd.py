@@ -1,26 +1,10 @@
 """`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/references/benchmark.py)."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 0")
-    return value
-
-
-def _repeats(text: str) -> int:
-    value = _count(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
-    return value
+from axisrig.arg_types import whole_number
 
 
 def register(subparsers) -> None:
@@ -30,17 +14,17 @@ def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="benchmarks")
     which = bench.add_subparsers(dest="benchmark", required=True)
     parser = which.add_parser("plan", help="lock to first vs ruckig vs the discrete optimum: time, samples, limits")
-    parser.add_argument("--cases", type=_count, default=DEFAULT_CASES, metavar="N",
+    parser.add_argument("--cases", type=whole_number(0), default=DEFAULT_CASES, metavar="N",
                         help=f"seeded random cases besides the four thesis cases; default {DEFAULT_CASES}")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="S", help=f"default {DEFAULT_SEED}")
-    parser.add_argument("--repeats", type=_repeats, default=DEFAULT_REPEATS, metavar="R",
+    parser.add_argument("--repeats", type=whole_number(1), default=DEFAULT_REPEATS, metavar="R",
                         help=f"timed calls per case, the median counts; default {DEFAULT_REPEATS}")
     parser.add_argument("--no-lp", action="store_true",
                         help="skip the discrete optimum (LP, a few hundred ms per case)")
     parser.add_argument("--json", action="store_true", help="also print the table as one JSON object (last line)")
     parser.set_defaults(run=run_plan)
     sync = which.add_parser("sync", help="synchronised Cartesian moves of the robot vs ruckig with worst-case limits")
-    sync.add_argument("--moves", type=_repeats, default=200, metavar="N", help="seeded random moves; default 200")
+    sync.add_argument("--moves", type=whole_number(1), default=200, metavar="N", help="seeded random moves; default 200")
     sync.add_argument("--seed", type=int, default=11, metavar="S", help="default 11")
     sync.add_argument("--robot", metavar="FILE", help="robot file; default examples/flexpicker.yaml")
     sync.add_argument("--json", action="store_true", help="also print the report as one JSON object (last line)")

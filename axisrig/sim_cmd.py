@@ -21,7 +21,7 @@ import sys
 import threading
 import time
 
-from axisrig.errors import UserError
+from axisrig.arg_types import positive_seconds
 
 SERVE_CHANNEL = "axisrig-serve"   # the virtual channel between the simulation and the server, in-process
 
@@ -30,7 +30,7 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser("sim", help="run the simulated drives in real time (--serve: for other processes)")
     parser.add_argument("--config", help="rig file; its sim: section (default: IRB 340), with --serve its bus and axes")
     parser.add_argument("--channel", default="axisrig-sim", help="python-can virtual channel (default axisrig-sim)")
-    parser.add_argument("--duration", type=float, help="seconds to run (default: until Ctrl-C)")
+    parser.add_argument("--duration", type=positive_seconds, help="seconds to run (default: until Ctrl-C)")
     parser.add_argument("--serve", action="store_true", help="serve the bus on 127.0.0.1 to other processes")
     parser.add_argument("--port", type=int, help="--serve: TCP port (default: the rig file's, else 54701; 0: any free)")
     parser.add_argument("--normal-priority", action="store_true",
@@ -39,8 +39,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    if args.duration is not None and args.duration <= 0:
-        raise UserError(f"sim: --duration {args.duration}: must be > 0")
     return serve(args) if args.serve else show(args)
 
 

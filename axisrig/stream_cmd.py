@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from axisrig.arg_types import seconds
 from axisrig.out_folder import out_folder
 from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
@@ -42,7 +43,7 @@ def register(subparsers) -> None:
     parser.add_argument("--ff", choices=("rigid", "axis", "constant", "none"), default="rigid",
                         help="with --robot: the torque feedforward (drives/robot_stream.py); default rigid")
     parser.add_argument("--trajectory", help="CSV (columns theta_rad, tau_Nm; t_s at 0.4 ms) for --axis (default the first)")
-    parser.add_argument("--repeat-for", type=float, metavar="S",
+    parser.add_argument("--repeat-for", type=seconds, metavar="S",
                         help="go to the target and back again until S seconds of motion")
     parser.add_argument("--no-feedforward", action="store_true", help="send no torque feedforward (position only)")
     parser.add_argument("--realtime", action="store_true", help="SYNC on the wall clock (always so on a real bus)")
@@ -50,7 +51,7 @@ def register(subparsers) -> None:
     parser.add_argument("--plot", help="PNG of commanded against actual position and torque")
     parser.add_argument("--out", help="directory for the recordings (default out/stream-<UTC time>)")
     parser.add_argument("--buffer", type=int, help="setpoints to keep in the drives' buffers (default from the config)")
-    parser.add_argument("--settle", type=float, default=0.1, help="seconds recorded after the last setpoint")
+    parser.add_argument("--settle", type=seconds, default=0.1, help="seconds recorded after the last setpoint")
     parser.add_argument("--no-trace", action="store_true",
                         help="upload no drive trace after the move (long streams: the reports every 40 ms only)")
     parser.add_argument("--normal-priority", action="store_true",
@@ -58,7 +59,7 @@ def register(subparsers) -> None:
     parser.add_argument("--retarget-at", type=float, metavar="S",
                         help="change the target S seconds into the move: give --to twice per axis, the target and "
                              "then the new one; the new plan starts where the setpoints the drives hold at S end")
-    parser.add_argument("--stop-sending-after", type=float, metavar="S",
+    parser.add_argument("--stop-sending-after", type=seconds, metavar="S",
                         help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
     add_rig_arguments(parser)
     parser.set_defaults(run=run)

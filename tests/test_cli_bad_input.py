@@ -60,3 +60,21 @@ def test_a_csv_under_a_file_or_onto_a_folder_names_the_path(capsys, tmp_path):
     assert "cannot be written" in refused(capsys, "plan", "--to", "0.05", "--csv", existing / "x.csv")
     assert f"{tmp_path}: cannot be written" in refused(capsys, "plan", "--to", "0.05", "--csv", tmp_path)
     assert existing.read_text() == "a file, not a folder\n" and [p.name for p in tmp_path.iterdir()] == ["results"]
+
+
+@pytest.mark.parametrize("argv, flag, rule", [
+    (["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "-1"], "--settle", ">= 0 s"),
+    (["stream", "--sim", "--axis", "1", "--to", "0.05", "--repeat-for", "-1"], "--repeat-for", ">= 0 s"),
+    (["stream", "--sim", "--axis", "1", "--to", "0.05", "--repeat-for", "nan"], "--repeat-for", ">= 0 s"),
+    (["stream", "--sim", "--axis", "1", "--to", "0.05", "--stop-sending-after", "inf"], "--stop-sending-after", ">= 0 s"),
+    (["sim", "--duration", "nan"], "--duration", "> 0 s"),
+    (["sim", "--duration", "-1"], "--duration", "> 0 s"),
+])
+def test_a_negative_or_non_finite_time_is_refused_with_its_flag(capsys, argv, flag, rule):
+    err = refused(capsys, *argv)
+    assert f"argument {flag}: '{argv[-1]}' must be a finite time {rule}" in err
+
+
+@pytest.mark.parametrize("moves", ["0", "-3", "two"])
+def test_bench_moves_states_one_rule_for_every_bad_count(capsys, moves):
+    assert f"'{moves}' must be a whole number >= 1" in refused(capsys, "bench", "sync", "--moves", moves)

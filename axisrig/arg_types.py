@@ -1,0 +1,45 @@
+"""Argument types shared by the subcommands: a bad value is argparse's one-line complaint naming the flag.
+
+A NaN passes every `<` and `>` test as False, so each rule is written as the range the value must lie in.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Callable
+
+
+def whole_number(minimum: int) -> Callable[[str], int]:
+    """The argparse type of a count of at least `minimum`; the rule reads the same for every bad value."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= {minimum}")
+        return value
+    return parse
+
+
+def seconds(text: str) -> float:
+    """A time or duration in s: finite and >= 0 (a negative or NaN settle or run time means nothing)."""
+    value = _number(text)
+    if not 0.0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite time >= 0 s")
+    return value
+
+
+def positive_seconds(text: str) -> float:
+    """A duration in s that must pass: finite and > 0."""
+    value = _number(text)
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite time > 0 s")
+    return value
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
