@@ -169,9 +169,11 @@ def _experiment_axis(args):
     from drives.rig import Rig
     from ident.drive_axis import DriveAxis
 
-    config = load_config(args.config) if args.config else default_config(node_ids=(args.axis,))
-    if args.axis not in config.node_ids:
+    config = load_config(args.config) if args.config else default_config()
+    if args.axis not in config.node_ids:   # as stream and drives: the IRB 340's axes 1-4 without a rig file
         raise UserError(f"ident {args.ident_command}: --axis {args.axis} is not one of the rig's nodes {config.node_ids}")
+    if not args.config:   # that axis alone: the experiment moves no other
+        config = default_config(node_ids=(args.axis,))
     with contextlib.ExitStack() as stack:
         if args.sim:
             from sim_bus import SimRig

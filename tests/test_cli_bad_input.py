@@ -78,3 +78,12 @@ def test_a_negative_or_non_finite_time_is_refused_with_its_flag(capsys, argv, fl
 @pytest.mark.parametrize("moves", ["0", "-3", "two"])
 def test_bench_moves_states_one_rule_for_every_bad_count(capsys, moves):
     assert f"'{moves}' must be a whole number >= 1" in refused(capsys, "bench", "sync", "--moves", moves)
+
+
+@pytest.mark.parametrize("command", [["prbs"], ["oscillation"], ["pendulum", "--mass", "1", "--l-mass", "0.3"]],
+                         ids=lambda command: command[0])
+def test_ident_refuses_a_node_the_default_rig_does_not_have_as_stream_does(capsys, tmp_path, command):
+    """Without --config the rig is the IRB 340's axes 1-4; node 9 was simulated on its own and exited 0."""
+    err = refused(capsys, "ident", *command, "--sim", "--axis", "9", "--out", tmp_path)
+    assert "--axis 9 is not one of the rig's nodes [1, 2, 3, 4]" in err
+    assert "node = 9: not in the rig's axes [1, 2, 3, 4]" in refused(capsys, "stream", "--sim", "--axis", "9", "--to", "0.05")
