@@ -28,6 +28,14 @@ def run_batch(path: str, solve: Callable[[dict], dict], warm_up: Callable[[], No
     return 0
 
 
+def check_keys(case: dict, known: set[str], where: str) -> None:
+    """UserError naming the first key of a case that is not one of `known`: a misspelt key
+    (inertai) or a flag's name (to) would otherwise be dropped and the case solved without it."""
+    for key in case:
+        if key not in known:
+            raise UserError(f"{key} = {case[key]!r}: no such field for {where}; known: {', '.join(sorted(known))}")
+
+
 def case_result(line: str, number: int, solve: Callable[[dict], dict]) -> dict:
     """{"id": ..., **solve(case)} of one line, or {"id": ..., "error": ...} when the line or its case is bad."""
     case_id = number

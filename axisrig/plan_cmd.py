@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from axisrig.batch import run_batch
+from axisrig.batch import check_keys, run_batch
 from axisrig.errors import UserError
 from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.approaches import APPROACHES, THESIS_SAMPLE_AHEAD_H, THESIS_TIME_CONSTANTS_H, run_approach
@@ -240,8 +240,10 @@ def _run_batch(args, model: AxisModel, limits: Limits) -> int:
 
 def plan_case(case: dict, approach: str, model: AxisModel, limits: Limits) -> dict:
     """One --batch case planned: the `summary` fields (axisrig.batch puts errors in place)."""
-    given_limits = {**{name: getattr(limits, name) for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
-                    **(case.get("limits") or {})}
+    limit_names = ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")
+    check_keys(case, {"id", "start", "finish", "inertia", "gear", "tau_ext", "h", "limits"}, "plan --batch")
+    check_keys(case.get("limits") or {}, set(limit_names), "plan --batch limits")
+    given_limits = {**{name: getattr(limits, name) for name in limit_names}, **(case.get("limits") or {})}
     case_model = AxisModel(
         inertia=case.get("inertia", model.inertia), gear=case.get("gear", model.gear),
         tau_ext=case.get("tau_ext", model.tau_ext), h=case.get("h", model.h))

@@ -11,7 +11,7 @@ import json
 import numpy as np
 
 import robot
-from axisrig.batch import run_batch
+from axisrig.batch import check_keys, run_batch
 from axisrig.errors import UserError
 from robot.workspace import axis_view_ranges, plot_axis_view
 
@@ -68,9 +68,7 @@ def _inputs(command: str, given: dict, prefix: str) -> dict:
     """The command's numbers from the flags (prefix "--") or a batch line (no prefix); names the bad one."""
     known = {flag for flag, *_ in INPUTS[command]}
     if not prefix:
-        for key in given:
-            if key not in known and key != "id":
-                raise UserError(f"{key} = {given[key]!r}: no such field for robot {command}; known: {', '.join(sorted(known))}")
+        check_keys(given, known | {"id"}, f"robot {command}")
     values = {}
     for flag, metavar, text, count in INPUTS[command]:
         name = prefix + flag.replace("_", "-") if prefix else flag

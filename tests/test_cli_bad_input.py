@@ -4,6 +4,8 @@ Each case is one a QA pass found ending in a traceback or accepted (/tmp/qa_find
 that are not UTF-8 text, result paths that are files, negative or NaN durations, made-up nodes,
 unknown --batch keys.
 """
+import json
+
 import pytest
 
 from axisrig.cli import main
@@ -87,3 +89,15 @@ def test_ident_refuses_a_node_the_default_rig_does_not_have_as_stream_does(capsy
     err = refused(capsys, "ident", *command, "--sim", "--axis", "9", "--out", tmp_path)
     assert "--axis 9 is not one of the rig's nodes [1, 2, 3, 4]" in err
     assert "node = 9: not in the rig's axes [1, 2, 3, 4]" in refused(capsys, "stream", "--sim", "--axis", "9", "--to", "0.05")
+
+
+def test_plan_batch_names_a_key_it_does_not_know_in_place(capsys, tmp_path):
+    """`to` is the CLI's flag, not a batch key; a misspelt inertia was planned with the default one."""
+    batch = tmp_path / "cases.jsonl"
+    batch.write_text('{"to": 0.05}\n{"finish": [0.05, 0, 0], "inertai": 0.2}\n'
+                     '{"finish": [0.05, 0, 0], "limits": {"umax": 1}}\n')
+    assert main(["plan", "--batch", str(batch)]) == 0
+    errors = [json.loads(line)["error"] for line in capsys.readouterr().out.splitlines()]
+    assert errors[0].startswith("to = 0.05: no such field for plan --batch; known: finish, gear, h, id, inertia,")
+    assert errors[1].startswith("inertai = 0.2: no such field for plan --batch")
+    assert errors[2].startswith("umax = 1: no such field for plan --batch limits; known: tau_max,")
