@@ -50,6 +50,7 @@ from drives.sync_clock import Jitter
 STREAM_IDLE, STREAM_RUN, STREAM_END = 0, 1, 2
 TRACE_TICK_S = 1e-4
 TRACE_MAX_SAMPLES = 100_000
+TRACE_MAX_TICKS = 10_000          # 0x2300:3 sample_time's high limit (EDS): 1 s a sample
 # Trace signal codes of PROTOCOL.md, SI units.
 TRACE_SIGNALS = {1: "position_rad", 2: "velocity_rad_s", 3: "torque_reference_nm", 4: "torque_actual_nm",
                  5: "current_a", 6: "position_demand_rad", 7: "following_error_rad", 8: "torque_offset_nm"}
@@ -666,6 +667,10 @@ class _Streamer:
         recorded_s = (self.cycles + self.settle_cycles) * DRIVE_CYCLE_S + STOP_SETTLE_S
         ticks_per_cycle = int(round(DRIVE_CYCLE_S / TRACE_TICK_S))
         ticks = ticks_per_cycle * max(1, math.ceil(recorded_s / (TRACE_MAX_SAMPLES * DRIVE_CYCLE_S)))
+        if ticks > TRACE_MAX_TICKS:   # the drive would refuse the sample time (the SDO write's encoding did)
+            longest_s = TRACE_MAX_SAMPLES * TRACE_MAX_TICKS * TRACE_TICK_S
+            raise TrajectoryError("settle_s", self.options.settle_s, f"the move and its settle ({recorded_s:g} s) "
+                                  f"are longer than the drive trace holds ({longest_s:g} s): settle less or trace nothing")
         return ticks, min(TRACE_MAX_SAMPLES, math.ceil(recorded_s / (ticks * TRACE_TICK_S)))
 
     def _configure_traces(self) -> None:

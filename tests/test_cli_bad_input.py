@@ -101,3 +101,11 @@ def test_plan_batch_names_a_key_it_does_not_know_in_place(capsys, tmp_path):
     assert errors[0].startswith("to = 0.05: no such field for plan --batch; known: finish, gear, h, id, inertia,")
     assert errors[1].startswith("inertai = 0.2: no such field for plan --batch")
     assert errors[2].startswith("umax = 1: no such field for plan --batch limits; known: tau_max,")
+
+
+def test_a_settle_longer_than_the_drive_trace_holds_is_refused_not_an_encoding_traceback(capsys, tmp_path):
+    """0x2300:3 takes at most 10000 ticks of 0.1 ms: 100000 samples of 1 s are the longest trace, 1e5 s."""
+    code = main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "1e6", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and err[-1].startswith("axisrig: settle_s = 1000000.0: the move and its settle")
+    assert "than the drive trace holds (100000 s)" in err[-1]
