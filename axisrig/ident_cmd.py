@@ -165,6 +165,7 @@ class _ProgressBar:
 def _experiment_axis(args):
     """The ExperimentAxis of --axis on the rig of --config, or on the in-process simulated rig (--sim)."""
     from axisrig.errors import UserError
+    from axisrig.out_folder import out_folder
     from drives.config import default_config, load_config
     from drives.rig import Rig
     from ident.drive_axis import DriveAxis
@@ -172,6 +173,7 @@ def _experiment_axis(args):
     config = load_config(args.config) if args.config else default_config()
     if args.axis not in config.node_ids:   # as stream and drives: the IRB 340's axes 1-4 without a rig file
         raise UserError(f"ident {args.ident_command}: --axis {args.axis} is not one of the rig's nodes {config.node_ids}")
+    out_folder("--out", args.out)   # before the axis moves: a file in the way is refused up front
     if not args.config:   # that axis alone: the experiment moves no other
         config = default_config(node_ids=(args.axis,))
     with contextlib.ExitStack() as stack:

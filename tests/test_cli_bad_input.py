@@ -48,7 +48,9 @@ def test_a_file_that_is_not_utf8_is_named_not_a_traceback(capsys, binary_file, a
     ["session", "--sim", "--out"],
     ["demo", "--out"],
     ["stream", "--sim", "--axis", "1", "--to", "0.05", "--out"],
-], ids=lambda argv: argv[0])
+    ["ident", "oscillation", "--sim", "--axis", "1", "--out"],
+    ["ident", "pendulum", "--sim", "--axis", "1", "--mass", "1", "--l-mass", "0.3", "--out"],
+], ids=lambda argv: " ".join(argv[:2]))
 def test_an_out_folder_that_is_a_file_is_refused_before_the_rig_runs(capsys, tmp_path, argv):
     existing = tmp_path / "results"
     existing.write_text("a file, not a folder\n")
