@@ -90,14 +90,9 @@ def plan_for_samples(start: State, finish: State, limits: Limits, model: AxisMod
 
 def least_count_trajectory(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
     """The time-optimal trajectory (`plan`). With varying dynamics plan's retries against tightened
-    limits can land a few samples late, or its end correction fall short: from its count (or lock to
-    first's) the exact-count construction is tried one sample shorter at a time while it succeeds."""
-    try:
-        trajectory = plan(start, finish, limits, model)
-    except PlanningFailed:
-        if not model.varying:
-            raise
-        trajectory = _first_landing(start, finish, limits, model)
+    limits (or its fallback, `first_landing`) can land a few samples late: from its count the
+    exact-count construction is tried one sample shorter at a time while it succeeds."""
+    trajectory = plan(start, finish, limits, model)
     while model.varying and trajectory.samples > 2:
         try:
             trajectory = plan_for_samples(start, finish, limits, model, trajectory.samples - 1)
@@ -106,8 +101,9 @@ def least_count_trajectory(start: State, finish: State, limits: Limits, model: A
     return trajectory
 
 
-def _first_landing(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
-    """The first count from lock to first's (varying dynamics) at which `plan_for_samples` lands."""
+def first_landing(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
+    """The first count from lock to first's (varying dynamics) at which `plan_for_samples` lands
+    (plan's fallback where its retries against drawn-in limits do not converge)."""
     x0, xf, table = prepared(start, finish, limits, model)
     found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, True)
     if found is None:

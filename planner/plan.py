@@ -63,11 +63,23 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
         if check.feasible() and ends_on(trajectory, finish, limits):
             return trajectory
         planned = tightened(planned, check)
-    raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
+        if planned is None:
+            break
+    # The drawn-in limits did not converge (the end correction of a short move across a steep inertia
+    # table can overshoot u by tens of %): the exact-count construction from lock to first's count on,
+    # which lands within the limits as given. fixed_count builds on this module, so it is imported here.
+    from planner.fixed_count import first_landing
+    return first_landing(start, finish, limits, model)
 
 
-def tightened(limits: Limits, check) -> Limits:
-    """The limits with each violated pair (u, tau or omega) drawn in by twice its violation, the others kept.
+# The most one retry draws a limit in. A larger violation is the end correction's, not a braking
+# prediction's (a short move across a steep inertia table: 9 %, then 55 %), and drawing in diverges.
+MIN_TIGHTENING = 0.5
+
+
+def tightened(limits: Limits, check) -> Limits | None:
+    """The limits with each violated pair (u, tau or omega) drawn in by twice its violation, the others
+    kept; None where that would draw one in below MIN_TIGHTENING of itself.
 
     Varying dynamics only: the push paths predict their braking onto the
     velocity limit with the parameters held, so they can pass it by a little;
@@ -77,6 +89,8 @@ def tightened(limits: Limits, check) -> Limits:
     for name in ("u", "tau", "w"):
         violation = getattr(check, "omega" if name == "w" else name)
         factor = 1.0 - 2.0 * violation if violation > 0 else 1.0
+        if factor < MIN_TIGHTENING:
+            return None
         fields[f"{name}_max"] = getattr(limits, f"{name}_max") * factor
         fields[f"{name}_min"] = getattr(limits, f"{name}_min") * factor
     return Limits(**fields)

@@ -33,6 +33,10 @@ SEEDED = settings(derandomize=True, max_examples=40, deadline=None, database=Non
 # the planner's Runge-Kutta step is within ~1e-7 of them (test_planner_varying), the limits it touches
 # (full torque, top speed) move by that much.
 CONTINUOUS_TOLERANCE = 1e-5
+# Largest state deviation of that re-run from the plan (rad, rad/s, Nm, scaled as below): issue 13's
+# 1e-6 rad at the end. One RK4 step per sample errs by ~1e-8 on a short move across a steep table
+# (9 mrad over a 1.8x inertia change gave 6e-8), far below the first-order model's 0.6 mrad.
+CONTINUOUS_DEVIATION = 1e-6
 
 
 def log_uniform(low, high):
@@ -68,14 +72,16 @@ def recoverable(field, state, limits, model, backward):
     return True
 
 
+TRAVEL_RAD = 1.5   # the varying axes' inertia tables span -1.5..1.5 rad
+
 # Trajectories longer than this are checked on their own samples only (the re-run is a Python loop).
 RESIMULATED_SAMPLES = 20_000
 
 
-def assert_on_the_finish(trajectory, start, finish, limits, model, tolerance=1e-9):
+def assert_on_the_finish(trajectory, start, finish, limits, model, tolerance=1e-9, max_deviation=1e-12):
     if trajectory.samples <= RESIMULATED_SAMPLES:
         deviation, check = resimulated_check(trajectory, model, limits)
-        assert deviation <= 1e-3 * tolerance * max(1.0, abs(finish.theta), limits.w_max, limits.tau_max)
+        assert deviation <= max_deviation * max(1.0, abs(finish.theta), limits.w_max, limits.tau_max)
     else:
         check = trajectory.check(limits)
     assert check.feasible(tolerance), check
@@ -98,16 +104,32 @@ def test_random_valid_constant_cases_plan_onto_the_finish(data):
 @settings(SEEDED, max_examples=6)
 @given(data=st.data())
 def test_random_varying_axes_plan_onto_the_finish_under_the_continuous_dynamics(data):
-    """An inertia table over the move (up to 3x either way) and a gravity load of up to half the torque limit."""
+    """An inertia table over the axis' travel (-1.5..1.5 rad, up to 3x either way: the FlexPicker's arms
+    see 2x over theirs) and a gravity load of up to half the torque limit; a move within it."""
     limits, constant = data.draw(axes())
     begin = data.draw(st.floats(-1.0, 1.0))
     end = begin + data.draw(log_uniform(1e-3, 0.5)) * data.draw(st.sampled_from([-1.0, 1.0]))
-    inertia = table_function("inertia", [min(begin, end), max(begin, end)],
+    inertia = table_function("inertia", [-TRAVEL_RAD, TRAVEL_RAD],
                              [constant.inertia, constant.inertia * data.draw(log_uniform(1 / 3, 3))])
     weight = data.draw(st.floats(0.0, 0.5)) * min(limits.tau_max, -limits.tau_min) * constant.gear
     model = AxisModel(inertia=inertia, gear=constant.gear, tau_ext=gravity_torque(weight / 9.81, 1.0, constant.gear))
     start, finish = (State(theta, 0.0, float(-model.tau_ext(theta))) for theta in (begin, end))
-    assert_on_the_finish(plan(start, finish, limits, model), start, finish, limits, model, CONTINUOUS_TOLERANCE)
+    assert_on_the_finish(plan(start, finish, limits, model), start, finish, limits, model, CONTINUOUS_TOLERANCE,
+                         CONTINUOUS_DEVIATION)
+
+
+def test_a_short_move_across_a_steep_inertia_table_plans_onto_the_finish():
+    """Found by the test above in a CI run: -9 mrad while the inertia falls from 0.1 to 0.056 kg m^2
+    (gear 10, u 100 Nm/s, tau 1 Nm, w 1 rad/s). The end correction overshot u by 9 % and then, against
+    u drawn in to 81 Nm/s, by 55 %, so the retries reversed the limits and plan() failed (PlanningFailed);
+    now a violation that large ends the retries and the exact-count landing takes over. (Its count is not
+    the least: 88 samples here where fixed_count.least_count_trajectory finds 74.)"""
+    limits = Limits(100.0, -100.0, 1.0, -1.0, 1.0, -1.0)
+    inertia = table_function("inertia", [-0.009, 0.0], [10.0 ** -1.25, 10.0 ** -1.0])
+    model = AxisModel(inertia=inertia, gear=10.0, tau_ext=0.0)
+    start, finish = State(0.0), State(-0.009)
+    trajectory = plan(start, finish, limits, model)
+    assert_on_the_finish(trajectory, start, finish, limits, model, CONTINUOUS_TOLERANCE, CONTINUOUS_DEVIATION)
 
 
 BAD_NUMBERS = [0.0, -1.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, -1e300, 1e-13, 1e13]
