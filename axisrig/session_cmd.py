@@ -32,13 +32,17 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _rig_data(path: str | None) -> tuple[dict, Path]:
-    """The rig file as plain data (to write DIR/rig.yaml from), and the folder its paths are relative to."""
+def _rig_data(path: str | None, config) -> tuple[dict, Path]:
+    """The rig file as plain data (to write DIR/rig.yaml from), and the folder its paths are relative to.
+
+    Without a rig file: `config`'s axes and in-position window (with --sim the realistic simulated
+    rig's, which its encoder noise sets), so a stream of DIR/rig.yaml ends against the same window.
+    """
     import yaml
-    from drives.config import default_config
 
     if path is None:
-        return {"axes": [{"node_id": a.node_id, "inertia": a.inertia} for a in default_config().axes]}, Path(".")
+        return {"in_position_window_increments": config.in_position_window_increments,
+                "axes": [{"node_id": a.node_id, "inertia": a.inertia} for a in config.axes]}, Path(".")
     return yaml.safe_load(Path(path).read_text()) or {}, Path(path).parent
 
 
@@ -80,7 +84,7 @@ def run(args) -> int:
     from ident.session_config import session_settings
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
-    rig_data, base_dir = _rig_data(args.config)
+    rig_data, base_dir = _rig_data(args.config, config)
     out = out_folder("--out", args.out)
     settings = session_settings(rig_data.get("session"), config.node_ids)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None

@@ -181,3 +181,21 @@ def test_a_rig_that_stops_answering_leaves_the_finished_steps_and_a_report(capsy
     assert result["status"].startswith("interrupted: NodeNotResponding") and result["axes"]["1"]["steps"] == ["prbs"]
     assert (tmp_path / "s" / "axis1" / "prbs.json").exists()
     assert "node 1 did not answer" in (tmp_path / "s" / "report.md").read_text()
+
+
+def test_the_written_rig_file_keeps_the_realistic_sims_window_without_a_rig_file():
+    """`axisrig session --sim` without --config runs against the realistic simulated rig's in-position window
+    (20 increments, its encoder noise); DIR/rig.yaml must carry it, or the demo's stream of that file ends
+    against 1 increment and exits 1 although the axes stand where the noise lets them (seen at 7024cca)."""
+    import argparse
+
+    from axisrig.drives_cmd import rig_config
+    from axisrig.session_cmd import _rig_data
+    from drives.config import parse_config
+    from sim_bus.config import REALISTIC_WINDOW_INCREMENTS
+
+    config = rig_config(argparse.Namespace(config=None, sim=True))
+    data, _ = _rig_data(None, config)
+    written = parse_config(data)
+    assert written.in_position_window_increments == REALISTIC_WINDOW_INCREMENTS
+    assert [a.node_id for a in written.axes] == [a.node_id for a in config.axes]
