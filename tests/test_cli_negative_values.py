@@ -6,13 +6,7 @@ CLI reads any "-digit" start as a value, as Python 3.13 does; a real unknown opt
 """
 import json
 
-from axisrig.cli import main
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from cli_run import run
 
 
 def test_a_plate_position_with_negative_x_is_solved_and_mirrors_positive_x(capsys):

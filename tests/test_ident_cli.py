@@ -5,17 +5,11 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from axisrig.cli import main
+from cli_run import run
 from ident.d2c import c2d_zoh
 from ident.prbs import prbs
 
 H = 1e-4
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def write_uy(path, u, y):

@@ -3,13 +3,7 @@ import json
 
 import pytest
 
-from axisrig.cli import main
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from cli_run import run
 
 
 def test_json_has_the_documented_fields(capsys):

@@ -5,15 +5,9 @@ import re
 
 import pytest
 
-from axisrig.cli import main
+from cli_run import run
 from planner.approaches.reproduction import FIGURES, H, LARGE, THESIS_AXIS
 from planner.references.ruckig_reference import ruckig_profile
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_plan_with_a_closed_loop_approach_adds_settled_s_and_reached(capsys):

@@ -6,14 +6,8 @@ import json
 import numpy as np
 import yaml
 
-from axisrig.cli import main
+from cli_run import run
 from robot import EXAMPLE_ROBOT
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_ik_then_fk_through_the_command_line(capsys):
