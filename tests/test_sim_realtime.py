@@ -11,7 +11,7 @@ def test_real_time_drives_keep_their_own_clock():
     heartbeats: list[bytes] = []
     master.network.subscribe(0x701, lambda cob, data, ts: heartbeats.append(bytes(data)))
     try:
-        with SimRig(channel=channel, node_ids=[1], lockstep=False) as rig:
+        with SimRig(channel=channel, node_ids=[1], lockstep=False, config={"profile": "ideal"}) as rig:
             node = master.nodes[1]
             assert wait_for(lambda: b"\x7f" in heartbeats)           # 0x1017 = 100 ms, pre-operational
             node.nmt.state = "OPERATIONAL"
