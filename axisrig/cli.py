@@ -34,8 +34,9 @@ class _OneLineParser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         # Python 3.11 takes "-0.1,-0.7,0" (a value of --xyz, --start, --from) for an unknown option: only
-        # "-1" or "-.5" whole read as numbers. Any "-digit" start is a value, as Python 3.13 reads it.
-        self._negative_number_matcher = re.compile(r"-\.?\d")
+        # "-1" or "-.5" whole read as numbers. Any "-digit" start is a value, as Python 3.13 reads it, and
+        # so are "-inf" and "-nan" (float() reads them), so that the flag's own rule refuses them.
+        self._negative_number_matcher = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
 
     def error(self, message: str):  # noqa: D401 - argparse API
         raise UserError(f"{self.prog}: {message}")

@@ -30,3 +30,12 @@ def test_a_negative_start_and_a_negative_exponent_are_values(capsys):
 def test_an_unknown_option_is_still_one_line_and_exit_2(capsys):
     code, out, err = run(capsys, "plan", "--to", "0.05", "-x")
     assert code == 2 and out == "" and err.strip() == "axisrig: axisrig: unrecognized arguments: -x"
+
+
+def test_minus_infinity_and_minus_nan_reach_the_flags_own_rule(capsys):
+    """float() reads "-inf" and "-nan"; argparse took them for options ("the following arguments are
+    required: value", "--to: expected one argument"), hiding the rule the value breaks."""
+    code, out, err = run(capsys, "drives", "set", "1", "sctrl_kv", "-inf")
+    assert code == 2 and out == "" and err.strip() == "axisrig: sctrl_kv = -inf: must be finite"
+    code, out, err = run(capsys, "plan", "--to", "-NaN")
+    assert code == 2 and out == "" and err.strip() == "axisrig: finish.theta = nan: must be a finite number"
