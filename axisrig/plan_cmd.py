@@ -58,7 +58,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    if args.robot is not None or args.waypoints or args.from_pose:
+    if args.from_pose and args.robot is None:
+        # without --robot, --to is one axis' angle: "--from" is likely meant as that axis' start
+        raise UserError(f"--from = {args.from_pose}: is the plate's start and needs --robot; "
+                        "one axis starts at --start THETA,OMEGA,TAU")
+    if args.robot is not None or args.waypoints:
         return _run_robot(args)
     model, limits = _model_and_limits(args)
     if args.batch:

@@ -111,3 +111,11 @@ def test_a_settle_longer_than_the_drive_trace_holds_is_refused_not_an_encoding_t
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and err[-1].startswith("axisrig: settle_s = 1000000.0: the move and its settle")
     assert "than the drive trace holds (100000 s)" in err[-1]
+
+
+@pytest.mark.parametrize("to", ["0.05", "0.3,-0.75,0.1"])
+def test_plan_from_without_robot_names_from_and_that_it_needs_robot(capsys, to):
+    """Without --robot, --to is one axis' angle; the complaint was '--to = 0.05: must be x,y,z ...'."""
+    err = refused(capsys, "plan", "--from", "0,-0.7,0", "--to", to)
+    assert err.strip() == ("axisrig: --from = 0,-0.7,0: is the plate's start and needs --robot; "
+                           "one axis starts at --start THETA,OMEGA,TAU")
