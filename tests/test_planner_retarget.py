@@ -35,11 +35,22 @@ def test_a_new_finish_mid_move_is_one_trajectory_of_its_controls_ending_there(at
     assert spliced.samples - at_sample == optimum.samples
 
 
-def test_a_retarget_past_the_end_plans_from_the_finish():
-    first = plan(State(0.0), State(0.05), Limits.symmetric(100.0, 0.5, 2.0), MODEL)
-    again = retarget(first, first.samples + 40, State(0.0), Limits.symmetric(100.0, 0.5, 2.0), MODEL)
-    assert again.samples == 2 * first.samples   # 106 there, 106 back
-    assert again.theta[first.samples] == first.theta[-1]
+def test_a_retarget_past_the_end_holds_the_finish_until_then_and_plans_from_it():
+    """Sample k of the spliced trajectory stays time k h (a stream's drive cycle k): 106 samples there,
+    the finish held 40, 106 back."""
+    limits = Limits.symmetric(100.0, 0.5, 2.0)
+    first = plan(State(0.0), State(0.05), limits, MODEL)
+    again = retarget(first, first.samples + 40, State(0.0), limits, MODEL)
+    assert again.samples == 2 * first.samples + 40
+    np.testing.assert_array_equal(again.theta[first.samples:first.samples + 41], first.theta[-1])
+    assert again.check(limits).feasible() and abs(again.theta[-1]) <= 1e-9
+
+
+def test_a_retarget_past_the_end_of_a_move_that_ends_in_motion_is_refused():
+    limits = Limits.symmetric(100.0, 0.5, 2.0)
+    moving = plan(State(0.0), State(0.05, 0.5), limits, MODEL)
+    with pytest.raises(PlannerInputError, match="at_sample.*not end at rest"):
+        retarget(moving, moving.samples + 1, State(0.0), limits, MODEL)
 
 
 @pytest.mark.parametrize("at_sample", [-1, 2.5, True])
