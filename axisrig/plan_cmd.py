@@ -223,7 +223,7 @@ def _run_robot(args) -> int:
 def rest_state(theta: float, model: AxisModel) -> State:
     """At rest at theta: no velocity, the torque that holds tau_ext."""
     _, tau_ext = model.k_and_c(theta)
-    return State(theta, 0.0, -tau_ext)
+    return State(theta, 0.0, 0.0 - tau_ext)   # 0 - 0 is 0, where -0 would show as "tau=-0.0"
 
 
 def parse_state(field: str, text) -> State:

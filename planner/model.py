@@ -188,7 +188,7 @@ def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_
         if not limits.tau_min < -tau_ext < limits.tau_max:
             raise PlannerInputError(
                 "tau_ext", tau_ext,
-                f"must satisfy tau_min < -tau_ext < tau_max, i.e. {limits.tau_min} < {-tau_ext:.6g} < "
+                f"must satisfy tau_min < -tau_ext < tau_max, i.e. {limits.tau_min} < {0.0 - tau_ext:.6g} < "
                 f"{limits.tau_max} Nm{where} (thesis Eq. 2.34)")
 
 

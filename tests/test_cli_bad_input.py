@@ -119,3 +119,11 @@ def test_plan_from_without_robot_names_from_and_that_it_needs_robot(capsys, to):
     err = refused(capsys, "plan", "--from", "0,-0.7,0", "--to", to)
     assert err.strip() == ("axisrig: --from = 0,-0.7,0: is the plate's start and needs --robot; "
                            "one axis starts at --start THETA,OMEGA,TAU")
+
+
+def test_a_rest_torque_of_zero_is_shown_as_0_not_minus_0(capsys):
+    """The torque that holds tau_ext = 0 at rest is -0.0 when negated: 'tau=-0.0' read as a sign error."""
+    err = refused(capsys, "plan", "--to", "0.05", "--h", "1e-12")
+    assert "finish = State(theta=0.05, omega=0.0, tau=0.0): the move needs at least" in err
+    err = refused(capsys, "plan", "--start", "0,0,0", "--finish", "0.05,0,0", "--tau-max", "0.1", "--tau-min", "0.05")
+    assert "i.e. 0.05 < 0 < 0.1 Nm" in err
