@@ -14,7 +14,7 @@ import sys
 import yaml
 
 from drives.config import Timeouts, default_config, load_config
-from drives.errors import DrivesError
+from drives.errors import DrivesError, ParameterNameError
 from drives.parameters import ParameterTable
 from drives.rig import Rig
 from drives.scan import scan_bound_s, scan_nodes
@@ -28,7 +28,7 @@ def register(subparsers) -> None:
     scan.set_defaults(run=run_scan)
     get = commands.add_parser("get", help="read a parameter (NAME 'list' lists them all)")
     get.add_argument("node", type=int, help="node id")
-    get.add_argument("name", help="parameter name as in the EDS (any case), record.sub, or 0xIIII[:S]")
+    get.add_argument("name", help="parameter name as in the EDS (any case), a record (all its sub-objects), record.sub, or 0xIIII[:S]")
     add_rig_arguments(get)
     get.set_defaults(run=run_get)
     put = commands.add_parser("set", help="write a parameter, checked against its range first")
@@ -128,18 +128,21 @@ def run_scan(args) -> int:
         return 1 if missing else 0
 
 
-def _parameter(args, config):
-    """The node's parameter table and the named parameter, checked before the bus is touched."""
+def _named(args, config):
+    """The node's parameter table and what NAME names, checked before the bus is touched: nothing for
+    `list`, a record's sub-objects for the record's name (`ICTRL_MODEL`), else the one object."""
     config.axis(args.node)
     table = ParameterTable(config.eds, args.node)
-    return table, (None if args.name == "list" else table.find(args.name))
+    if args.name == "list":
+        return table, []
+    return table, table.record(args.name) or [table.find(args.name)]
 
 
 @bus_errors
 def run_get(args) -> int:
     config = rig_config(args)
-    table, parameter = _parameter(args, config)
-    if parameter is None:
+    table, parameters = _named(args, config)
+    if not parameters:
         for name in table.names():
             p = table.find(name)
             low, high = p.range()
@@ -149,17 +152,21 @@ def run_get(args) -> int:
         return 0
     with open_rig(args, config, start=False) as rig:
         drive = rig.drive(args.node)
-        print(f"{parameter.name} = {parameter.format(drive.read(parameter))}")
+        for parameter in parameters:
+            print(f"{parameter.name} = {parameter.format(drive.read(parameter))}")
     return 0
 
 
 @bus_errors
 def run_set(args) -> int:
     config = rig_config(args)
-    _, parameter = _parameter(args, config)
-    if parameter is None:
-        from drives.errors import ParameterNameError
+    table, parameters = _named(args, config)
+    if args.name == "list":
         raise ParameterNameError("parameter", "list", "is not a parameter to set")
+    if table.record(args.name):
+        raise ParameterNameError("parameter", args.name, "is a record: set one of its sub-objects ("
+                                 + ", ".join(p.name for p in parameters) + ")")
+    parameter, = parameters
     value = parameter.check(args.value)
     with open_rig(args, config, start=False) as rig:
         drive = rig.drive(args.node)

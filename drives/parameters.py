@@ -2,7 +2,8 @@
 
 A name is the EDS ParameterName, any case, spaces and dashes as underscores;
 a sub-object is ``record.sub``, e.g. ``statusword``, ``MOTOR_TORQ_CONST``,
-``setpoint_buffer.buffer_level``, ``gear_ratio.motor_revolutions``. An
+``setpoint_buffer.buffer_level``, ``gear_ratio.motor_revolutions``; a record's
+name alone (``ICTRL_MODEL``) is all its sub-objects (`ParameterTable.record`). An
 index ``0x6041`` or ``0x2200:2`` works too. Values are the drive's own units
 (`Parameter.unit`); the drive's scaling objects turn them into SI (drives/scaling.py).
 """
@@ -22,7 +23,8 @@ from drives.errors import ParameterNameError, ParameterValueError
 # Units of the objects of drives/PROTOCOL.md, by index (the EDS has no unit field).
 UNITS = {
     0x1006: "us", 0x1016: "ms", 0x1017: "ms",
-    0x2000: "Nm/A", 0x2005: "kg m^2", 0x2006: "Nm", 0x2007: "ms",
+    0x2000: "Nm/A", 0x2001: "1/s", 0x2002: "A s/rad", 0x2003: "s", (0x2004, 1): "1/s", (0x2004, 2): "rad/s",
+    (0x2004, 3): "rad/s", (0x2004, 4): "rad/s", 0x2005: "kg m^2", 0x2006: "Nm", 0x2007: "ms",
     (0x2200, 1): "setpoints", (0x2200, 2): "setpoints", (0x2200, 4): "setpoints", (0x2200, 6): "drive cycles",
     0x2201: "increments", (0x2300, 3): "x 0.1 ms", (0x2300, 4): "samples", (0x2300, 5): "samples",
     0x6062: "increments", 0x6064: "increments", 0x6065: "increments", 0x6066: "ms", 0x6067: "increments",
@@ -154,6 +156,7 @@ class ParameterTable:
         od = self.od
         self.by_name: dict[str, Parameter] = {}
         self.by_address: dict[tuple[int, int], Parameter] = {}
+        self.records: dict[str, list[Parameter]] = {}   # a record's name -> its sub-objects, by subindex
         sub_names: dict[str, list[ODVariable]] = {}
         for obj in od.values():
             if isinstance(obj, ODVariable):
@@ -162,6 +165,7 @@ class ParameterTable:
                 for sub in obj.values():
                     self._add(f"{normalise(obj.name)}.{normalise(sub.name)}", sub)
                     sub_names.setdefault(normalise(sub.name), []).append(sub)
+                    self.records.setdefault(normalise(obj.name), []).append(self.by_address[(sub.index, sub.subindex)])
         # A sub-object's own name works alone when no other object has it (`buffer_level`).
         for name, subs in sub_names.items():
             if len(subs) == 1 and name not in self.by_name:
@@ -185,6 +189,10 @@ class ParameterTable:
         close = difflib.get_close_matches(normalise(name), self.by_name, n=3)
         hint = f" (did you mean {', '.join(close)}?)" if close else " (`axisrig drives get NODE list` shows all)"
         raise ParameterNameError("parameter", name, f"no such object in the drive's dictionary{hint}")
+
+    def record(self, name: str) -> list[Parameter]:
+        """The sub-objects of the record (or array) called `name` (`ICTRL_MODEL`, any case); [] if none is."""
+        return self.records.get(normalise(name), [])
 
     def names(self) -> list[str]:
         """Every parameter's full name (sub-objects as `record.sub`), sorted."""

@@ -39,6 +39,8 @@ def bad_trajectory(tmp_path):
     (["drives", "get", "1", "no_such_parameter"], "parameter = 'no_such_parameter'"),
     (["drives", "set", "1", "max_torque", "99999"], "max_torque = 99999: must be in [0, 4000]"),
     (["drives", "set", "1", "statusword", "0"], "statusword = '0': is read-only"),
+    (["drives", "set", "1", "ICTRL_MODEL", "1"], "parameter = 'ICTRL_MODEL': is a record: set one of its "
+                                                 "sub-objects (ictrl_model.highest_sub_index_supported, ictrl_model.gain_per_s,"),
     (["stream", "--axis", "1", "--to", "5"], "--to (node 1) = 5.0: outside the position limits"),
     (["stream", "--trajectory", "FAR"], "axis1.theta[84] = 1.008: outside the position limits"),
 ])
@@ -85,7 +87,13 @@ def test_scan_get_and_set_on_the_simulated_rig(capsys):
     assert main(["drives", "get", "2", "Motor rated torque", "--sim"]) == 0
     assert capsys.readouterr().out == "motor_rated_torque = 3000 mNm\n"
     assert main(["drives", "set", "3", "POS_CTRL_KV", "60", "--sim"]) == 0
-    assert capsys.readouterr().out == "pos_ctrl_kv = 60\n"
+    assert capsys.readouterr().out == "pos_ctrl_kv = 60 1/s\n"
+    # a record's name (drives/PROTOCOL.md's ICTRL_MODEL 0x2004) is its sub-objects, Eq. 4.11's K, z, p1, p2
+    assert main(["drives", "get", "1", "ICTRL_MODEL", "--sim"]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        "ictrl_model.highest_sub_index_supported = 4", "ictrl_model.gain_per_s = 2750.245 1/s",
+        "ictrl_model.zero_rad_per_s = 763.2 rad/s", "ictrl_model.pole_1_rad_per_s = 284.3 rad/s",
+        "ictrl_model.pole_2_rad_per_s = 7383 rad/s"]
 
 
 def test_a_node_that_does_not_answer_is_one_line_naming_it(quiet_bus, capsys):
