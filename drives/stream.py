@@ -312,6 +312,7 @@ class _Streamer:
                 if self.stopped_by is None:
                     self._end()
                     self._check_on_target()
+                self._check_no_underruns()
             except KeyboardInterrupt:
                 self.stopped_by = "SIGINT"
             except DrivesError as error:
@@ -497,6 +498,15 @@ class _Streamer:
             if self.stopped_by == f"node {node}: {EMCY_TEXT[0x8700]} (EMCY 0x8700)" and underruns is not None:
                 cause = "setpoint underrun" if underruns >= allowed else "SYNC loss"
                 self.stopped_by = f"node {node}: {cause}, {underruns} empty cycles (EMCY 0x8700)"
+
+    def _check_no_underruns(self) -> None:
+        """A cycle that found its buffer empty is a missed cycle: the axis held for it, and its
+        move ran that much late, even where it ends on target. A stream never misses one, so
+        one that did fails with the counts named (0x2200:5), as an off-target end does."""
+        starved = {node: counts[1] for node, counts in self.counters.items() if counts[1]}
+        if starved and self.stopped_by is None:
+            self.stopped_by = ("setpoint underruns (cycles that found the buffer empty): "
+                               + ", ".join(f"node {node}: {count}" for node, count in starved.items()))
 
     def _fault_reason(self, node: int, statusword: int) -> str:
         """The EMCY that explains a fault bit, waiting a little for it (it may trail the TPDO)."""

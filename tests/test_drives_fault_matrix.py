@@ -144,6 +144,21 @@ def test_a_sync_stall_within_the_allowed_cycles_rides_on_the_buffers(tmp_path):
     assert max(levels[:2]) - min(levels) >= 20                         # the recording shows the dip
 
 
+def test_a_stall_longer_than_the_buffer_misses_cycles_and_never_passes_even_on_target(tmp_path):
+    """The same 10 SYNC periods on a buffer of 8 setpoints: 20 cycles due, 8 buffered, so the
+    drive finds it empty for the rest (underruns, fewer than the 50 that fault it) and holds.
+    It ends on target, late; a missed cycle is a failure all the same, its count named."""
+    with sim_and_rig("underrun", node_ids=(1,), sim_config={"faults": [
+            {"kind": "sync_stall", "at_s": 0.08, "syncs": 10}]}) as (_, rig):
+        move = plan(State(0.0), State(0.3), rig.config.axis(1).planner_limits, rig.config.axis(1).model)
+        result = rig.stream({1: move}, StreamOptions(buffer_target_setpoints=8, record_dir=tmp_path, **QUIET))
+    assert 0 < result.underruns < 50
+    assert result.summary()["on_target"] is True
+    assert result.stopped_by == f"setpoint underruns (cycles that found the buffer empty): node 1: {result.underruns}"
+    with open(tmp_path / "events.csv") as f:
+        assert any(e["event"] == f"stopped by {result.stopped_by}" for e in csv.DictReader(f))
+
+
 def test_a_heartbeat_that_stops_stops_every_axis(tmp_path):
     result, truths, events, _ = stream([{"kind": "heartbeat_stop", "node": 3, "at_s": 0.05}], tmp_path, to=0.9)
     assert_all_stopped(result, truths, events, "node 3: heartbeat lost")
