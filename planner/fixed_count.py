@@ -36,12 +36,18 @@ trajectory with every control scaled by one factor, i.e. the fastest
 trajectory of N samples under limits (u, tau, omega) all scaled by
 theta_f / P_max(N): it moves the whole time, without waiting at either end.
 
-Varying dynamics: the two patches are first made exact under the model
-(`varying.refine_patch`, as lock to first does) and the end is corrected by a
-least-norm change spread over every control (`varying.correct_end`); the
-result is checked against the true model's limits, with the limits tightened
-by VARYING_MARGINS in turn until it keeps them. Failing all, the count is
-reported as blocked for this model (it may be feasible for the true optimum).
+Varying dynamics: `varying_plan` (the two patches made exact under the model,
+the end corrected by a least-norm change spread over every control, the
+result checked in the model and, where it breaks a limit, planned again
+with that limit drawn in: the same construction and the one retry mechanism
+`plan` uses for the least count). Failing its retries, the count is reported
+as blocked for this model.
+
+`AxisCounts` keeps one axis' search between the counts it is asked for, so a
+synchroniser that plans an axis for its least count and then for the common
+one (or the next ones, past a blocked count) grows the paths it has instead
+of computing them again.
+
 Checked against the LP discrete optimum (exactly-N feasibility) in
 tests/test_planner_fixed_count.py.
 """
@@ -49,72 +55,80 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.errors import PlanningFailed, SampleCountBlocked
-from planner.lock_to_first import VARYING_EXTRA_SAMPLES, _refined_pair, lock_to_first, blend, candidates, closest_pair, held_controls
+from planner.errors import SampleCountBlocked
+from planner.lock_to_first import blend, candidates, closest_pair, held_controls
 from planner.model import (AxisModel, Limits, State, validate_constants, validate_dynamics, validate_limits,
                            validate_state)
-from planner.plan import ends_on, move_range, plan, trajectory_from_rows
+from planner.plan import FINISH_TOLERANCE, ends_on, plan, require_sample_bound, trajectory_from_rows
 from planner.search import MIN_LENGTH, at_rest, new_search, problem_of, sized
-from planner.steps import sampled, simulate
+from planner.steps import sampled
 from planner.trajectory import Trajectory
-from planner.varying import correct_end
+from planner.varying_plan import VaryingAxis, move_range
 
-# Varying dynamics: the limits are tightened by each of these in turn until the result keeps the true ones.
-VARYING_MARGINS = (0.0, 1e-2, 3e-2, 1e-1)
-# Calls of correct_end at most (each up to six Gauss-Newton rounds).
-CORRECTION_CALLS = 4
+
+class AxisCounts:
+    """One axis' move from start to finish, planned for its least count and for given counts.
+
+    The varying model's search (`varying_plan.VaryingAxis`), or the constant
+    one's, is kept between calls (module docstring).
+    """
+
+    def __init__(self, start: State, finish: State, limits: Limits, model: AxisModel):
+        self.start, self.finish, self.limits, self.model = start, finish, limits, model
+        self.x0, self.xf, self.table = prepared(start, finish, limits, model)
+        self.varying = VaryingAxis(start, finish, limits, model, FINISH_TOLERANCE, self.table) if model.varying else None
+        self.search = None
+
+    def least(self) -> Trajectory:
+        """The time-optimal trajectory (`plan`; a varying axis' search is kept for the counts after)."""
+        if self.varying is None:
+            return plan(self.start, self.finish, self.limits, self.model)
+        require_sample_bound(self.start, self.finish, self.limits, self.model, self.table)
+        return trajectory_from_rows(*self.varying.least(), self.model.h)
+
+    def exactly(self, samples: int) -> Trajectory:
+        """A trajectory of exactly `samples` samples of h within every limit; SampleCountBlocked where none is
+        (fewer than the least count, or a blocked count of a state in motion; module docstring)."""
+        samples = int(samples)
+        if samples < 2:
+            return _shortest_if(samples, self.start, self.finish, self.limits, self.model)
+        if self.varying is not None:
+            found = self.varying.at_count(samples)
+            if found is not None:
+                return trajectory_from_rows(found[0], found[1], self.model.h)
+        else:
+            rows = self._constant_rows(samples)
+            if rows is not None:
+                trajectory = trajectory_from_rows(rows, 0, self.model.h)
+                if ends_on(trajectory, self.finish, self.limits) and trajectory.check(self.limits).feasible():
+                    return trajectory
+        raise SampleCountBlocked(samples, f"no trajectory from {self.start} to {self.finish} of exactly {samples} "
+                                          f"samples")
+
+    def _constant_rows(self, n: int):
+        """Rows (7, n + 1) of `steps.sampled` for the interpolated pair of n samples (module docstring), or None."""
+        x0, finish, h, table = self.x0, self.xf, float(self.model.h), self.table
+        problem = problem_of(x0, finish, h, self.limits.as_array(), *table)
+        rest_finish = at_rest(finish, problem)
+        if rest_finish and at_rest(x0, problem) and x0[0] == finish[0]:
+            return sampled(x0, np.zeros(n), h, *table)    # nothing to move: hold
+        self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n, problem)
+        rows = candidates(self.search, n, problem, rest_finish, False, True)
+        above, below = closest_pair(rows, finish[0])
+        if above < 0:
+            return None
+        u, _ = blend(rows[above], rows[below], held_controls(n, rows[above], self.search),
+                     held_controls(n, rows[below], self.search), finish[0])
+        return sampled(x0, u, h, *table)
 
 
 def plan_for_samples(start: State, finish: State, limits: Limits, model: AxisModel, samples: int) -> Trajectory:
     """A trajectory from start to finish of exactly `samples` samples of h, within every limit.
 
     Raises PlannerInputError for bad input (as `plan`), SampleCountBlocked when
-    no trajectory of exactly that many samples exists (fewer than the least
-    count, or a blocked count of a state in motion; module docstring).
+    no trajectory of exactly that many samples exists (`AxisCounts.exactly`).
     """
-    samples = int(samples)
-    x0, xf, table = prepared(start, finish, limits, model)
-    if samples < 2:
-        return _shortest_if(samples, start, finish, limits, model)
-    margins = VARYING_MARGINS if model.varying else (0.0,)
-    for margin in margins:
-        rows = rows_at_count(x0, xf, float(model.h), limits.as_array() * (1.0 - margin), table, model.varying,
-                             samples)
-        if rows is None:
-            break
-        trajectory = trajectory_from_rows(rows, 0, model.h)
-        if ends_on(trajectory, finish, limits) and trajectory.check(limits).feasible():
-            return trajectory
-    raise SampleCountBlocked(samples, f"no trajectory from {start} to {finish} of exactly {samples} samples")
-
-
-def least_count_trajectory(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
-    """The time-optimal trajectory (`plan`). With varying dynamics plan's retries against tightened
-    limits (or its fallback, `first_landing`) can land a few samples late: from its count the
-    exact-count construction is tried one sample shorter at a time while it succeeds."""
-    trajectory = plan(start, finish, limits, model)
-    while model.varying and trajectory.samples > 2:
-        try:
-            trajectory = plan_for_samples(start, finish, limits, model, trajectory.samples - 1)
-        except SampleCountBlocked:
-            break
-    return trajectory
-
-
-def first_landing(start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:
-    """The first count from lock to first's (varying dynamics) at which `plan_for_samples` lands
-    (plan's fallback where its retries against drawn-in limits do not converge)."""
-    x0, xf, table = prepared(start, finish, limits, model)
-    found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, True)
-    if found is None:
-        raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
-    first = found[0].shape[1] - 1
-    for samples in range(first, first + VARYING_EXTRA_SAMPLES + 1):
-        try:
-            return plan_for_samples(start, finish, limits, model, samples)
-        except SampleCountBlocked:
-            continue
-    raise PlanningFailed(f"no trajectory from {start} to {finish} that keeps the limits under the varying model")
+    return AxisCounts(start, finish, limits, model).exactly(samples)
 
 
 def prepared(start: State, finish: State, limits: Limits, model: AxisModel):
@@ -126,43 +140,6 @@ def prepared(start: State, finish: State, limits: Limits, model: AxisModel):
     validate_state("start", start, limits, model, backward=False)
     validate_state("finish", finish, limits, model, backward=True)
     return start.as_array(), finish.as_array(), model.dynamics_table(low, high)
-
-
-def rows_at_count(x0, finish, h, limits, table, varying, n):
-    """Rows (7, n + 1) of `steps.sampled` for the interpolated pair of n samples (module docstring), or None."""
-    problem = problem_of(x0, finish, h, limits, *table)
-    rest_finish = at_rest(finish, problem)
-    if rest_finish and at_rest(x0, problem) and x0[0] == finish[0]:
-        return sampled(x0, np.zeros(n), h, *table)    # nothing to move: hold
-    search = sized(new_search(n + MIN_LENGTH), n, problem)
-    if varying:
-        pair = _refined_pair(search, n, problem, rest_finish)
-        if pair is None:
-            return None
-        (above, u_above), (below, u_below) = pair
-        u, _ = blend(above, below, u_above, u_below, finish[0])
-        return sampled(x0, onto_finish(x0, u, finish, h, table), h, *table)
-    rows = candidates(search, n, problem, rest_finish, False, True)
-    above, below = closest_pair(rows, finish[0])
-    if above < 0:
-        return None
-    u, _ = blend(rows[above], rows[below], held_controls(n, rows[above], search),
-                 held_controls(n, rows[below], search), finish[0])
-    return sampled(x0, u, h, *table)
-
-
-def onto_finish(x0, u, finish, h, table):
-    """u corrected (`varying.correct_end`) until the simulated end meets the finish to rounding.
-
-    correct_end's Jacobian holds the parameters of each step, so from a blend of two distant
-    patches its rounds converge linearly at first; a few calls more finish the job.
-    """
-    scale = np.array([max(1.0, abs(finish[0])), 1.0, 1.0])
-    for _ in range(CORRECTION_CALLS):
-        u = correct_end(x0, u, finish, h, *table)
-        if np.all(np.abs(simulate(x0, u, h, *table)[-1] - finish) <= 1e-13 * scale):
-            break
-    return u
 
 
 def _shortest_if(samples: int, start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:

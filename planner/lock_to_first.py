@@ -30,9 +30,10 @@ How it works, and how it extends the thesis so that it is exact on the grid:
    every seeded random case checked (tests/test_planner_random.py, and
    `axisrig bench plan`).
 
-Varying dynamics (`varying.py`): the paths are simulated with the parameters of
-every step; the two patches are made exact in the model, and the end is
-corrected by a least-norm change spread over all controls.
+Varying dynamics (`varying_plan.py`) build on this module's patch scan: the
+paths are simulated with the parameters of every step; the two patches are
+made exact in the model, and the end is corrected by a least-norm change
+spread over all controls.
 """
 from __future__ import annotations
 
@@ -42,52 +43,32 @@ from numba import njit
 from planner.duration_bound import least_samples, relaxed_samples
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
 from planner.search import (FIRST_FOUND, MAX_SAMPLES, NOT_YET, at_rest, cached_scan, direction, first_intersection,
-                            patches, problem_of, sized)
+                            patches, problem_of)
 from planner.steps import sampled, simulate
-from planner.varying import correct_end_within, refine_patch
 
 # Counts a scan from ruckig's bound tries before it looks for a better bound (it is off by 0 or 1
 # where it is tight, DESIGN.md).
 QUICK_COUNTS = 2
-# With varying dynamics the search's held parameters can misjudge N by a sample or two.
-VARYING_EXTRA_SAMPLES = 20
 
 
-def lock_to_first(x0, finish, h, limits, table, varying):
-    """The samples and the patch index of the time-optimal trajectory from x0 to finish.
+def lock_to_first(x0, finish, h, limits, table):
+    """The samples and the patch index of the time-optimal trajectory from x0 to finish, constant dynamics.
 
     x0, finish: [theta, omega, tau]; limits: [u_min, u_max, tau_min, tau_max, w_min, w_max];
     table: (theta0, dtheta, k[], c[]) of `AxisModel.dynamics_table`.
     Returns (rows, patch index), rows (7, N + 1) of `steps.sampled` (t, theta, omega,
     tau, u, k, c), or None when no sample count up to MAX_SAMPLES connects them.
     """
-    if not varying:
-        k, c = table[2][0], table[3][0]
-        bound = least_samples(x0, finish, h, limits, k, c)
-        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound, QUICK_COUNTS)
-        if patch_index == NOT_YET:
-            # ruckig's bound was loose (the weaker of asymmetric jerk limits decides): on from the
-            # relaxations' bound, which keeps the asymmetry
-            relaxed = relaxed_samples(x0, finish, h, limits, k, c, bound + QUICK_COUNTS, MAX_SAMPLES)
-            start = bound + QUICK_COUNTS if relaxed is None else relaxed
-            rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, start, 0)
-        return None if patch_index < 0 else (rows, patch_index)
-    problem = problem_of(x0, finish, h, limits, *table)
-    found, u = trivial_controls(problem)
-    if found:
-        return sampled(x0, u, h, *table), 0
-    rest_finish = at_rest(finish, problem)
-    first, search = first_intersection(problem, rest_finish, 0)
-    if first < 0:
-        return None
-    for n in range(first, first + VARYING_EXTRA_SAMPLES + 1):
-        search = sized(search, n, problem)
-        pair = _refined_pair(search, n, problem, rest_finish)
-        if pair is not None:
-            (above, u_above), (below, u_below) = pair
-            u, patch_index = blend(above, below, u_above, u_below, finish[0])
-            return sampled(x0, correct_end_within(x0, u, finish, h, limits, *table), h, *table), patch_index
-    return None
+    k, c = table[2][0], table[3][0]
+    bound = least_samples(x0, finish, h, limits, k, c)
+    rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound, QUICK_COUNTS)
+    if patch_index == NOT_YET:
+        # ruckig's bound was loose (the weaker of asymmetric jerk limits decides): on from the
+        # relaxations' bound, which keeps the asymmetry
+        relaxed = relaxed_samples(x0, finish, h, limits, k, c, bound + QUICK_COUNTS, MAX_SAMPLES)
+        start = bound + QUICK_COUNTS if relaxed is None else relaxed
+        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, start, 0)
+    return None if patch_index < 0 else (rows, patch_index)
 
 
 @njit(cache=True)
@@ -263,33 +244,3 @@ def blend(above, below, u_above, u_below, theta_finish):
     u = weight * u_above + (1.0 - weight) * u_below
     return u, int((above if weight >= 0.5 else below)[4])
 
-
-def _refined_pair(search, n, problem, rest_finish):
-    """((row, u), (row, u)) above and below the finish of n samples, varying dynamics; None if none.
-
-    Only patches made exact by `refine_patch` count where two of them bracket
-    the finish; else the held-parameter ones are interpolated and the end
-    corrected (`correct_end`). Patches of both sides are tried last.
-    """
-    finish, h, limits = problem.finish, problem.h, problem.limits
-    theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
-    for every_side in (False, True):
-        rows = candidates(search, n, problem, rest_finish, False, every_side)
-        exact, exact_u = [], []
-        for row in rows:
-            frame = BACKWARD_FRAMES[int(row[3])]
-            refined = row.copy()
-            ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search.fwd, search.fwd_u, finish, frame[0],
-                                             frame[2] > 0, h, limits, theta0, dtheta, k_table, c_table)
-            if ok:
-                exact.append(refined)
-                exact_u.append(np.concatenate([u, np.zeros(n - len(u))]))
-        if exact:
-            above, below = closest_pair(np.array(exact), finish[0])
-            if above >= 0:
-                return (exact[above], exact_u[above]), (exact[below], exact_u[below])
-        above, below = closest_pair(rows, finish[0])
-        if above >= 0:
-            return ((rows[above], held_controls(n, rows[above], search)),
-                    (rows[below], held_controls(n, rows[below], search)))
-    return None

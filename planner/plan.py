@@ -5,16 +5,15 @@ import math
 
 from planner.errors import PlannerInputError, PlanningFailed
 from planner.lock_to_first import lock_to_first
-from planner.model import (AxisModel, Limits, State, require_finite, validate_constants, validate_dynamics,
+from planner.model import (AxisModel, Limits, State, validate_constants, validate_dynamics,
                            validate_limits, validate_state)
 from planner.search import MAX_SAMPLES
 from planner.trajectory import Trajectory
+from planner.varying_plan import VaryingAxis, move_range
 
 # Where a planned trajectory may end from the finish, relative to max(1 rad, |theta_f|) for
 # the position and to the limits' ranges for velocity and torque: rounding only.
 FINISH_TOLERANCE = 1e-10
-# Plans of a varying axis at most: the limits as given, then drawn in where the last one broke them.
-VARYING_ATTEMPTS = 5
 
 
 def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisModel(),
@@ -45,7 +44,7 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
     require_sample_bound(start, finish, limits, model, table)
     x0, xf = start.as_array(), finish.as_array()
     if not model.varying:
-        found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table, False)
+        found = lock_to_first(x0, xf, float(model.h), limits.as_array(), table)
         if found is None:
             raise PlanningFailed(f"no trajectory from {start} to {finish} within the sample bound")
         trajectory = trajectory_from_rows(*found, model.h)
@@ -53,47 +52,7 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
             raise PlanningFailed(f"the trajectory from {start} ends at {trajectory.final_state.tolist()}, "
                                  f"not on {finish}")
         return trajectory
-    planned = limits
-    for _ in range(VARYING_ATTEMPTS):
-        found = lock_to_first(x0, xf, float(model.h), planned.as_array(), table, True)
-        if found is None:
-            break
-        trajectory = trajectory_from_rows(*found, model.h)
-        check = trajectory.check(limits)
-        if check.feasible() and ends_on(trajectory, finish, limits):
-            return trajectory
-        planned = tightened(planned, check)
-        if planned is None:
-            break
-    # The drawn-in limits did not converge (the end correction of a short move across a steep inertia
-    # table can overshoot u by tens of %): the exact-count construction from lock to first's count on,
-    # which lands within the limits as given. fixed_count builds on this module, so it is imported here.
-    from planner.fixed_count import first_landing
-    return first_landing(start, finish, limits, model)
-
-
-# The most one retry draws a limit in. A larger violation is the end correction's, not a braking
-# prediction's (a short move across a steep inertia table: 9 %, then 55 %), and drawing in diverges.
-MIN_TIGHTENING = 0.5
-
-
-def tightened(limits: Limits, check) -> Limits | None:
-    """The limits with each violated pair (u, tau or omega) drawn in by twice its violation, the others
-    kept; None where that would draw one in below MIN_TIGHTENING of itself.
-
-    Varying dynamics only: the push paths predict their braking onto the
-    velocity limit with the parameters held, so they can pass it by a little;
-    planning again against a limit drawn in by that much keeps the true one.
-    """
-    fields = {}
-    for name in ("u", "tau", "w"):
-        violation = getattr(check, "omega" if name == "w" else name)
-        factor = 1.0 - 2.0 * violation if violation > 0 else 1.0
-        if factor < MIN_TIGHTENING:
-            return None
-        fields[f"{name}_max"] = getattr(limits, f"{name}_max") * factor
-        fields[f"{name}_min"] = getattr(limits, f"{name}_min") * factor
-    return Limits(**fields)
+    return trajectory_from_rows(*VaryingAxis(start, finish, limits, model, FINISH_TOLERANCE, table).least(), model.h)
 
 
 def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:
@@ -147,22 +106,3 @@ def trajectory_from_rows(rows, patch_index: int, h: float) -> Trajectory:
     """A Trajectory from the rows t, theta, omega, tau, u, k, c of `steps.sampled`."""
     t, theta, omega, tau, u, k, c = rows
     return Trajectory(t=t, theta=theta, omega=omega, tau=tau, u=u, h=float(h), patch_index=int(patch_index), k=k, c=c)
-
-
-def move_range(start: State, finish: State, limits: Limits, model: AxisModel) -> tuple[float, float]:
-    """Positions the move can visit: start to finish, widened by the braking distance at full speed.
-
-    Varying parameters are tabled over this range (held outside it).
-    """
-    # (omega and tau are checked with the rest of each state by validate_state)
-    require_finite("start.theta", start.theta)
-    require_finite("finish.theta", finish.theta)
-    low, high = min(start.theta, finish.theta), max(start.theta, finish.theta)
-    if not model.varying:
-        return low, high
-    k_low, _ = model.k_and_c(low)
-    speed = max(abs(limits.w_max), abs(limits.w_min))
-    torque = min(abs(limits.tau_max), abs(limits.tau_min))
-    margin = speed * speed / (2.0 * k_low * torque) + speed * torque / min(limits.u_max, -limits.u_min)
-    margin = max(margin, 0.05 * (high - low), 1e-3)
-    return low - margin, high + margin

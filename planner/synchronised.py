@@ -6,8 +6,10 @@ Time-synchronised (the peer of ruckig's time synchronisation): each axis is
 planned alone (`plan`, its least count); the common count N is the largest
 of those unless some axis cannot take exactly N samples (a blocked count of
 a state in motion, `fixed_count`), then the next count no axis blocks. Every
-other axis is planned for exactly N (`fixed_count.plan_for_samples`), so it
-is within its limits and on its finish at sample N.
+other axis is planned for exactly N (`fixed_count.AxisCounts.exactly`), so it
+is within its limits and on its finish at sample N. Each axis' search is kept
+from its own least count to the common one (a warm start: the paths are
+grown, not computed again).
 
 Straight line in joint space (thesis 1.2): the thesis steps every axis as
 hard as it can, and the axis that got the lowest fraction of its distance
@@ -28,8 +30,8 @@ u_max,i k_i / (Delta_i K) over the move. Each axis' trajectory is then the
 virtual one mapped back (theta, omega, tau at every sample, u between). With
 constant dynamics the map is affine and exact; with varying dynamics u_i also
 carries d(c_i)/dt and dk_i/dt terms, so the mapped controls are re-simulated
-through each axis' true model, their end corrected (`fixed_count.onto_finish`,
-a least-norm change of every control, which moves the axis off the line by
+through each axis' true model, their end corrected (`onto_finish`, a
+least-norm change of every control, which moves the axis off the line by
 rounding-level amounts) and checked; the virtual limits are tightened by
 LINE_MARGINS in turn until every axis keeps its own.
 
@@ -45,11 +47,13 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from planner.errors import PlannerInputError, PlanningFailed, SampleCountBlocked
-from planner.fixed_count import least_count_trajectory, onto_finish, plan_for_samples
+from planner.fixed_count import AxisCounts
 from planner.model import AxisModel, Limits, State
-from planner.plan import move_range, trajectory_from_rows
-from planner.steps import sampled
+from planner.plan import plan, trajectory_from_rows
+from planner.steps import sampled, simulate
 from planner.trajectory import Trajectory
+from planner.varying import correct_end
+from planner.varying_plan import move_range
 
 # Counts tried beyond the largest least count before time synchronisation gives up.
 MAX_BLOCKED_COUNTS = 2000
@@ -107,30 +111,30 @@ def synchronise(axes: Sequence[AxisMove], mode: str = "time", along: Optional[Pa
         raise PlannerInputError("axes", 0, "a synchronised move needs at least one axis")
     if len({axis.model.h for axis in axes}) != 1:
         raise PlannerInputError("h", [axis.model.h for axis in axes], "must be the same for every axis")
+    counts = [AxisCounts(a.start, a.finish, a.limits, a.model) for a in axes]
     if samples_alone is None:
-        optima = [least_count_trajectory(a.start, a.finish, a.limits, a.model) for a in axes]
+        optima = [c.least() for c in counts]
         samples_alone = [t.samples for t in optima]
     else:
         optima = [None] * len(axes)
     if mode == "time":
-        return time_synchronised(axes, samples_alone, optima)
+        return time_synchronised(counts, samples_alone, optima)
     return straight_line(axes, samples_alone, along or own_parameters(axes))
 
 
-def time_synchronised(axes: Sequence[AxisMove], samples_alone: list[int],
+def time_synchronised(counts: Sequence[AxisCounts], samples_alone: list[int],
                       optima: Optional[list[Optional[Trajectory]]] = None) -> SynchronisedMove:
     """The least count from max(samples_alone) on that every axis can take exactly, and its trajectories.
 
     optima: the axes' own time-optimal trajectories where known, taken as they are at their own count.
     """
-    optima = optima or [None] * len(axes)
+    optima = optima or [None] * len(counts)
     first = max(samples_alone)
     blocked = []
     for samples in range(first, first + MAX_BLOCKED_COUNTS + 1):
         try:
-            trajectories = [optimum if optimum is not None and optimum.samples == samples else
-                            plan_for_samples(a.start, a.finish, a.limits, a.model, samples)
-                            for a, optimum in zip(axes, optima)]
+            trajectories = [optimum if optimum is not None and optimum.samples == samples else c.exactly(samples)
+                            for c, optimum in zip(counts, optima)]
         except SampleCountBlocked:
             blocked.append(samples)
             continue
@@ -155,13 +159,13 @@ def straight_line(axes: Sequence[AxisMove], samples_alone: list[int], along: Par
     delta = np.array([a.finish.theta - a.start.theta for a in axes])
     moving = np.abs(delta) > 1e-12 * np.maximum(1.0, np.abs([a.start.theta for a in axes]))
     if not moving.any():
-        return time_synchronised(axes, samples_alone)
+        return time_synchronised([AxisCounts(a.start, a.finish, a.limits, a.model) for a in axes], samples_alone)
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     k_grid, c_grid = along(s_grid)
     h = axes[0].model.h
     for margin in LINE_MARGINS:
         virtual = _virtual_axis(axes, delta, moving, s_grid, k_grid, c_grid, margin)
-        s_traj = least_count_trajectory(*virtual)
+        s_traj = plan(*virtual)
         trajectories = [_mapped(axis, d, s_traj, s_grid, k_grid[:, i], c_grid[:, i], h, bool(m))
                         for i, (axis, d, m) in enumerate(zip(axes, delta, moving))]
         if all(t.check(a.limits).feasible() for t, a in zip(trajectories, axes)):
@@ -248,3 +252,21 @@ def _mapped(axis: AxisMove, d: float, s_traj: Trajectory, s_grid, k_along, c_alo
         # exact already for constant dynamics; else the mapped controls miss the finish a little
         u[:-1] = onto_finish(x0, u[:-1], xf, h, table)
     return trajectory_from_rows(sampled(x0, u[:-1], h, *table), 0, h)
+
+
+# Calls of correct_end at most (each up to CORRECTION_ROUNDS Gauss-Newton rounds).
+CORRECTION_CALLS = 4
+
+
+def onto_finish(x0, u, finish, h, table):
+    """u corrected (`varying.correct_end`) until the simulated end meets the finish to rounding.
+
+    correct_end's Jacobian holds the parameters of each step, so from mapped controls far from
+    the finish its rounds converge linearly at first; a few calls more finish the job.
+    """
+    scale = np.array([max(1.0, abs(finish[0])), 1.0, 1.0])
+    for _ in range(CORRECTION_CALLS):
+        u = correct_end(x0, u, finish, h, *table)
+        if np.all(np.abs(simulate(x0, u, h, *table)[-1] - finish) <= 1e-13 * scale):
+            break
+    return u

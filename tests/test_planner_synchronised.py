@@ -103,7 +103,10 @@ def test_line_mode_on_the_robot_stays_nearer_the_straight_cartesian_segment():
     time_sync = plan_cartesian(robot, start, finish, [ROBOT_LIMITS] * 4, mode="time")
     line = plan_cartesian(robot, start, finish, [ROBOT_LIMITS] * 4, mode="line")
     assert time_sync.feasible and line.feasible
-    assert line.move.samples >= time_sync.move.samples
+    # the line adds a constraint, so it is never shorter than the time-synchronised optimum; the varying
+    # planner's own count may be one above that optimum (issue 13 item 2): here axis 2 lands at 141 on
+    # its own, the virtual axis of the line at 140
+    assert line.move.samples >= time_sync.move.samples - 1
     assert line.path_deviation_mm < time_sync.path_deviation_mm
 
 

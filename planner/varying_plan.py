@@ -1,0 +1,274 @@
+"""Varying dynamics: the trajectory of exactly n samples, and the least n at which one keeps every limit.
+
+One construction serves `plan` (the least count) and `fixed_count` (a given
+count), and why its result is right:
+
+1. At a count n the search's patches (forward path, window, backward path;
+   the search holds k and c at each path's samples) are made exact under the
+   model (`varying.refine_patch`): the backward path is recomputed from the
+   patch's own end and the window's two ramp controls corrected until the
+   patch meets the finish's velocity and torque in the model itself. Two such
+   patches on either side of the finish are interpolated (the axis is nearly
+   linear between two trajectories this close), and the small end error left
+   is removed by a least-norm change spread over the controls, weighed off
+   those on a limit (`varying.correct_end_within`). The nearest pair of the
+   held-parameter scan is refined first; only if it does not bracket the
+   finish once exact is every patch refined.
+2. The result is checked in the model: every limit (omega between samples
+   too) within LIMIT_TOLERANCE of its size, and the finish met in all three
+   states to the caller's tolerance. Nothing else is returned.
+3. Where it breaks a limit (the correction, or a braking prediction made with
+   the parameters of one sample, can pass a limit the trajectory rides by a
+   little) the same count is planned again with that limit pair (u, tau or
+   omega) drawn in by twice its violation, up to ATTEMPTS plans per count: the
+   one retry mechanism of varying dynamics. A violation so large that it would
+   draw a limit in below MIN_TIGHTENING of itself is the correction's, not a
+   prediction's, and ends the retries of that count (drawing in diverges
+   there: a short move across a steep table overshot u by 9 %, then 55 %).
+   Where no pair brackets the finish the count is blocked.
+4. The least count: from the search's first intersection (its held
+   parameters can misjudge it by a sample either way, so one count below is
+   tried too), upward until a count lands (at most EXTRA_SAMPLES more).
+
+The search of each margin is kept and grown, so that planning the same axis
+for another count (a synchroniser's common count, `VaryingAxis.at_count`)
+starts from the paths already computed.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from planner.errors import PlanningFailed
+from planner.model import AxisModel, Limits, State, require_finite, validate_dynamics
+from planner.lock_to_first import blend, candidates, closest_pair, held_controls, trivial_controls
+from planner.patches import BACKWARD_FRAMES
+from planner.search import at_rest, first_intersection, new_search, problem_of, sized, MIN_LENGTH
+from planner.steps import sampled
+from planner.varying import correct_end_within, refine_patch
+
+# Plans of one count at most: the limits as given, then drawn in where the last one broke them.
+ATTEMPTS = 5
+# The most one retry draws a limit in (module docstring, point 3).
+MIN_TIGHTENING = 0.5
+# Counts tried beyond the search's first intersection: its held parameters can misjudge N.
+EXTRA_SAMPLES = 20
+# Relative violation of a limit a varying trajectory may show in its own model (rounding).
+LIMIT_TOLERANCE = 1e-9
+LANDED, OUTSIDE, BLOCKED = 0, 1, 2
+
+
+class VaryingAxis:
+    """One move of a varying axis: its dynamics table, and a problem and search per margin kept across counts.
+
+    tolerance: how near the finish the end must be, relative to max(1 rad, |theta_f|) and the velocity
+    and torque ranges. table: the model's table over `move_range` if already made. A trajectory that
+    leaves that range (it overshoots) is planned again over the range the top speed can reach. The
+    search of the limits as given is kept between counts.
+    """
+
+    def __init__(self, start: State, finish: State, limits: Limits, model: AxisModel, tolerance: float,
+                 table=None):
+        self.start, self.finish_state, self.given, self.model = start, finish, limits, model
+        self.x0, self.finish, self.limits = start.as_array(), finish.as_array(), limits.as_array()
+        self.h, self.tolerance = float(model.h), tolerance
+        self.low, self.high = move_range(start, finish, limits, model)
+        self.table = model.dynamics_table(self.low, self.high) if table is None else table
+        self.wide = False
+        self.search = None
+
+    def least(self):
+        """(rows (7, N + 1) of `steps.sampled`, patch index) of the least count that lands (module
+        docstring, point 4); PlanningFailed when none does."""
+        found = self._in_range(self._least)
+        if found is None:
+            raise PlanningFailed(f"no trajectory from {self.start} to {self.finish_state} that keeps the limits "
+                                 f"under the varying model")
+        return found
+
+    def at_count(self, n: int):
+        """(rows, patch index) of n samples within every limit, on the finish; None: n is blocked."""
+        return self._in_range(lambda: self._at_count(n))
+
+    def _in_range(self, planned):
+        found = planned()
+        if found is None or self.wide or self.low <= found[0][1].min() and found[0][1].max() <= self.high:
+            return found
+        self.wide = True
+        self.low, self.high = move_range(self.start, self.finish_state, self.given, self.model, at_top_speed=True)
+        validate_dynamics(self.model, self.given, self.low, self.high)
+        self.table = self.model.dynamics_table(self.low, self.high)
+        self.search = None
+        return planned()
+
+    def _at_count(self, n: int):
+        planned = self.limits
+        for attempt in range(ATTEMPTS):
+            problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
+            if attempt == 0:
+                search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
+                                             problem)
+            else:
+                search = sized(new_search(n + MIN_LENGTH), n, problem)
+            status, rows, patch_index = rows_at_count(search, n, problem, at_rest(self.finish, problem),
+                                                      self.limits, self.tolerance)
+            if status == LANDED:
+                return rows, patch_index
+            if status == BLOCKED:
+                return None
+            planned = tightened(planned, violations(rows, self.limits, self.h))
+            if planned is None:
+                return None
+        return None
+
+    def _least(self):
+        problem = problem_of(self.x0, self.finish, self.h, self.limits, *self.table)
+        found, u = trivial_controls(problem)
+        if found:
+            return sampled(self.x0, u, self.h, *self.table), 0
+        first, self.search = first_intersection(problem, at_rest(self.finish, problem), 0)
+        if first < 0:
+            return None
+        for n in range(max(2, first - 1), first + EXTRA_SAMPLES + 1):
+            found = self._at_count(n)
+            if found is not None:
+                return found
+        return None
+
+
+def tightened(limits: np.ndarray, violation: np.ndarray):
+    """limits [u_min, u_max, tau_min, tau_max, w_min, w_max] with each violated pair drawn in by twice its
+    relative violation [u, tau, omega], the others kept; None where one would fall below MIN_TIGHTENING."""
+    factor = 1.0 - 2.0 * np.repeat(violation, 2)
+    if factor.min() < MIN_TIGHTENING:
+        return None
+    return limits * factor
+
+
+def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
+               at_top_speed: bool = False) -> tuple[float, float]:
+    """Positions the move can visit: start to finish, widened by the braking distance from the ends' speeds
+    (at_top_speed: from the velocity limit, as far as any move can go).
+
+    Varying parameters are tabled over this range (held outside it). The
+    narrower range holds a trajectory that does not overshoot (a rest-to-rest
+    move) and tables its parameters finely: over a 0.3 mrad move, 1 mrad each
+    side, not the 1.5 rad that full speed could brake through (the linear
+    interpolation of a steep table there missed the continuous end velocity
+    by 1e-3 rad/s).
+    """
+    # (omega and tau are checked with the rest of each state by validate_state)
+    require_finite("start.theta", start.theta)
+    require_finite("finish.theta", finish.theta)
+    low, high = min(start.theta, finish.theta), max(start.theta, finish.theta)
+    if not model.varying:
+        return low, high
+    k_low, _ = model.k_and_c(low)
+    speed = max(abs(limits.w_max), abs(limits.w_min)) if at_top_speed else max(abs(start.omega), abs(finish.omega))
+    torque = min(abs(limits.tau_max), abs(limits.tau_min))
+    margin = speed * speed / (2.0 * k_low * torque) + speed * torque / min(limits.u_max, -limits.u_min)
+    margin = max(margin, 0.05 * (high - low), 1e-3)
+    return low - margin, high + margin
+
+
+@njit(cache=True)
+def rows_at_count(search, n, problem, rest_finish, limits, tolerance):
+    """(status, rows, patch index): the interpolated exact pair of n samples corrected onto the finish (module docstring).
+
+    status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
+    OUTSIDE: they do not; BLOCKED: no pair brackets the finish.
+    """
+    x0, finish, h = problem.x0, problem.finish, problem.h
+    theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
+    found, u_above, u_below, above, below = refined_pair(search, n, problem, rest_finish)
+    if not found:
+        return BLOCKED, np.empty((7, 0)), -1
+    u, patch_index = blend(above, below, u_above, u_below, finish[0])
+    u = correct_end_within(x0, u, finish, h, problem.limits, theta0, dtheta, k_table, c_table)
+    rows = sampled(x0, u, h, theta0, dtheta, k_table, c_table)
+    if violations(rows, limits, h).max() <= LIMIT_TOLERANCE and ends_on(rows, finish, limits, tolerance):
+        return LANDED, rows, patch_index
+    return OUTSIDE, rows, patch_index
+
+
+@njit(cache=True)
+def refined_pair(search, n, problem, rest_finish):
+    """(found, u_above, u_below, row_above, row_below): two candidates of n samples around the finish.
+
+    Patches made exact by `refine_patch` count where two of them bracket the
+    finish (the nearest held-parameter pair is refined first, then all);
+    else the nearest held-parameter pair as it is, its end left to the
+    correction. Patches of both sides are tried last.
+    """
+    theta_f = problem.finish[0]
+    for every_side in (False, True):
+        rows = candidates(search, n, problem, rest_finish, False, every_side)
+        above, below = closest_pair(rows, theta_f)
+        if above >= 0:
+            ok_a, row_a, u_a = _refined(rows[above], n, search, problem)
+            ok_b, row_b, u_b = _refined(rows[below], n, search, problem)
+            if ok_a and ok_b and row_a[1] >= theta_f >= row_b[1]:
+                return True, u_a, u_b, row_a, row_b
+        exact = np.empty_like(rows)
+        exact_u = np.empty((rows.shape[0], n))
+        count = 0
+        for i in range(rows.shape[0]):
+            ok, row, u = _refined(rows[i], n, search, problem)
+            if ok:
+                exact[count] = row
+                exact_u[count] = u
+                count += 1
+        hi, lo = closest_pair(exact[:count], theta_f)
+        if hi >= 0:
+            return True, exact_u[hi], exact_u[lo], exact[hi], exact[lo]
+        if above >= 0:
+            return (True, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
+                    rows[above], rows[below])
+    empty = np.empty(0)
+    return False, empty, empty, empty, empty
+
+
+@njit(cache=True)
+def _refined(row, n, search, problem):
+    """(ok, row with its exact end position, n controls held at the finish after the row's count)."""
+    frame = BACKWARD_FRAMES[int(row[3])]
+    refined = row.copy()
+    ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search.fwd, search.fwd_u, problem.finish, frame[0],
+                                     frame[2] > 0, problem.h, problem.limits, problem.theta0, problem.dtheta,
+                                     problem.k_table, problem.c_table)
+    controls = np.zeros(n)
+    controls[:u.shape[0]] = u
+    return ok, refined, controls
+
+
+@njit(cache=True)
+def violations(rows, limits, h):
+    """Largest relative violations [u, tau, omega] (omega between samples too) of rows (7, N + 1), 0 where
+    within (as `trajectory.check_limits`, compiled: it runs on every count tried)."""
+    n = rows.shape[1] - 1
+    worst = np.zeros(3)
+    for i in range(n + 1):
+        worst[1] = max(worst[1], _over(rows[3, i], limits[2], limits[3]))
+        worst[2] = max(worst[2], _over(rows[2, i], limits[4], limits[5]))
+        if i == n:
+            break
+        u = rows[4, i]
+        worst[0] = max(worst[0], _over(u, limits[0], limits[1]))
+        # omega's vertex inside the step: the acceleration torque s crosses zero at t = -s / u
+        s = rows[3, i] + rows[6, i]
+        if u != 0.0 and 0.0 < -s / u < h:
+            worst[2] = max(worst[2], _over(rows[2, i] + rows[5, i] * s * (-s / u) / 2.0, limits[4], limits[5]))
+    return worst
+
+
+@njit(cache=True, inline="always")
+def _over(value, low, high):
+    return max(0.0, (value - high) / abs(high), (low - value) / abs(low))
+
+
+@njit(cache=True)
+def ends_on(rows, finish, limits, tolerance):
+    """The last sample on the finish in theta, omega and tau, relative to max(1, |theta_f|) and the ranges."""
+    return (abs(rows[1, -1] - finish[0]) <= tolerance * max(1.0, abs(finish[0]))
+            and abs(rows[2, -1] - finish[1]) <= tolerance * (limits[5] - limits[4])
+            and abs(rows[3, -1] - finish[2]) <= tolerance * (limits[3] - limits[2]))
