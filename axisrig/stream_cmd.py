@@ -3,10 +3,11 @@
 Prints the bus load first, a progress bar on long streams, then the result
 (`--json`: cycles, missed_cycles, late_cycles (null in lockstep), underruns, max/rms following
 error, bus_load, duration_s, stopped_by, and more). Recordings go to `--out`.
-`--retarget-at S` changes the target S seconds into the move (`planner.retarget`):
-the new plan starts from the state at the sample where the setpoints the drives
-hold at S end, and the result gets "retarget" (from_sample, replan_ms).
-Exit code 1 when the stream was stopped (a fault, SIGINT), 2 for bad input.
+`--retarget-at S` changes the target S seconds into the move, while it streams
+(drives/retarget.py): the host replans from the planned state at the sample where
+the setpoints already sent end (plus the torque lead's samples), and the result
+gets "retarget" (from_sample, replan_ms, ...).
+Exit code 1 when the stream was stopped (a fault, SIGINT) or its retarget refused, 2 for bad input.
 """
 from __future__ import annotations
 
@@ -57,8 +58,8 @@ def register(subparsers) -> None:
     parser.add_argument("--normal-priority", action="store_true",
                         help="real time without SCHED_FIFO, locked memory and the paused garbage collector")
     parser.add_argument("--retarget-at", type=float, metavar="S",
-                        help="change the target S seconds into the move: give --to twice per axis, the target and "
-                             "then the new one; the new plan starts where the setpoints the drives hold at S end")
+                        help="change the target S seconds into the move, while it streams: give --to twice per axis, "
+                             "the target and then the new one; the new plan starts where the setpoints sent by S end")
     parser.add_argument("--stop-sending-after", type=seconds, metavar="S",
                         help="fault drill: stop sending setpoints after S seconds (SYNC goes on)")
     add_rig_arguments(parser)
@@ -120,26 +121,6 @@ def _new_targets(args, config) -> dict[int, float]:
     return dict(zip(axes, new))
 
 
-def _retargeted(rig, trajectories, new_targets, at_s, buffered_setpoints) -> dict:
-    """Each axis' trajectory spliced onto a plan to its new target (`planner.retarget`); what was done.
-
-    The plan starts at the sample where the drives' buffered setpoints end at at_s: those
-    are already sent when the new target comes. Returns the JSON summary's "retarget" object.
-    """
-    from planner import State
-    from planner.retarget import retarget
-
-    from_sample = int(round(at_s / DRIVE_CYCLE_S)) + buffered_setpoints
-    replan_ms = {}
-    for node, theta in new_targets.items():
-        axis = rig.config.axis(node)
-        began = time.perf_counter()
-        trajectories[node] = retarget(trajectories[node], from_sample, State(theta), axis.planner_limits, axis.model)
-        replan_ms[str(node)] = round((time.perf_counter() - began) * 1e3, 4)
-    return {"at_s": at_s, "from_sample": from_sample, "buffered_setpoints": buffered_setpoints,
-            "new_targets": {str(node): theta for node, theta in new_targets.items()}, "replan_ms": replan_ms}
-
-
 def _trajectories(rig, targets, repeat_for_s):
     """Plan each axis from where it stands to its target (and back, while repeating)."""
     from planner import State, plan
@@ -189,23 +170,22 @@ def run(args) -> int:
             check_trajectory(config.axis(node).name, read_trajectory_csv(target), config.axis(node))
     out = out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
     with open_rig(args, config, realtime=args.realtime) as rig:
+        from drives.retarget import NewTarget, Retargets
+
         trajectories = _trajectories(rig, targets, args.repeat_for)
-        replan = (_retargeted(rig, trajectories, new_targets, args.retarget_at, args.buffer or config.buffer_target_setpoints)
-                  if new_targets else None)
+        retargets = Retargets(NewTarget(node, theta, args.retarget_at) for node, theta in new_targets.items())
         duration_s = max(t.duration_s for t in trajectories.values())
         bar = _ProgressBar() if duration_s >= PROGRESS_MIN_S and sys.stderr.isatty() else None
         options = StreamOptions(feedforward=not args.no_feedforward, buffer_target_setpoints=args.buffer,
                                 settle_s=args.settle, record_dir=out, stop_sending_after_s=args.stop_sending_after,
                                 on_progress=bar, trace_signals=None if args.no_trace else FULL_TRACE,
-                                realtime_host=not args.normal_priority)
+                                realtime_host=not args.normal_priority, retarget=retargets if new_targets else None)
         try:
             result = rig.stream(trajectories, options)
         finally:
             if bar is not None:
                 bar.close()
     summary = result.summary()
-    if replan is not None:
-        summary["retarget"] = replan
     write_whole(str(out / "result.json"), lambda f: f.write(json.dumps(summary, indent=1) + "\n"))
     if args.plot:
         from drives.plot import plot_stream
@@ -213,12 +193,15 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        if replan is not None:
-            print(f"retarget at {replan['at_s']:g} s: replanned from sample {replan['from_sample']} to "
-                  f"{replan['new_targets']} in {replan['replan_ms']} ms")
+        for done in retargets.done:
+            print(done.describe())
         _print_summary(result, out)
     if result.stopped_by:
         print(f"axisrig: stream stopped by {result.stopped_by}; recordings in {out}", file=sys.stderr)
+        return 1
+    if any(done.refused for done in retargets.done):   # the reason went to stderr as it happened
+        print(f"axisrig: the retarget was refused, the stream kept its first target; recordings in {out}",
+              file=sys.stderr)
         return 1
     return 0
 

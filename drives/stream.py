@@ -29,7 +29,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from planner.trajectory import write_whole
@@ -46,6 +46,9 @@ from drives.monitor import Monitor, Report
 from drives.realtime_host import HostMeasures, RealtimeHost
 from drives.setpoints import SETPOINTS_PER_FRAME, AxisSetpoints, axis_setpoints, check_trajectory, stream_cycles
 from drives.sync_clock import Jitter
+
+if TYPE_CHECKING:
+    from drives.retarget import Retargets
 
 STREAM_IDLE, STREAM_RUN, STREAM_END = 0, 1, 2
 TRACE_TICK_S = 1e-4
@@ -95,6 +98,7 @@ class StreamOptions:
     log: Callable[[str], None] = _stderr
     handle_sigint: bool = True
     realtime_host: bool = True   # real time: SCHED_FIFO, memory locked, gc paused (drives/realtime_host.py)
+    retarget: Retargets | None = None   # new targets while it runs (drives/retarget.py)
 
 
 @dataclass
@@ -144,6 +148,7 @@ class StreamResult:
     host: HostMeasures | None = None   # what the host got for the stream (real-time priority, locked memory, gc)
     healed_setpoints: int = 0       # lost or repeated setpoints the drives made good on the anchors
     warnings: list[str] = field(default_factory=list)     # warning EMCYs (error-passive), the stream went on
+    retarget: list[dict] | None = None   # with StreamOptions.retarget: what each new target did
 
     @property
     def buffer_depth_needed(self) -> int:
@@ -180,6 +185,8 @@ class StreamResult:
                                 "max": round(self.jitter.max_s * 1e3, 4), "syncs": self.jitter.samples}
         if self.host is not None:
             out["host"] = self.host.summary()
+        if self.retarget is not None:
+            out["retarget"] = self.retarget
         return out
 
 
@@ -199,16 +206,20 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
     # The planned torque is checked above; the axis model's friction goes on top of it (thesis 4.4).
     feedforwards = {node: axis_feedforward(config.axis(node)) if options.model_feedforward else DRIVE_DEFAULTS
                     for node in plans}
+    planned = plans   # the planner's own trajectories: a retarget splices onto them
     plans = {node: applied(feedforwards[node], trajectory) for node, trajectory in plans.items()}
     drive_leads = {node: rig.drive(node).current_loop_delay_s() for node in plans}
     leads = {node: _torque_lead_s(options, feedforwards[node], drive_leads[node]) for node in plans}
     models = {node: model_used(config.axis(node), feedforwards[node], drive_leads[node]) if options.feedforward
               else "no torque feedforward" for node in plans}
 
+    def setpoints_of(profiles: dict, starts: dict[int, int], cycles: int) -> dict[int, AxisSetpoints]:
+        return {node: axis_setpoints(node, config.axis(node).name, profile, rig.scalings[node], starts[node],
+                                     cycles, options.feedforward, leads[node])
+                for node, profile in profiles.items()}
+
     def setpoints_from(index: int) -> dict[int, AxisSetpoints]:
-        return {node: axis_setpoints(node, config.axis(node).name, trajectory, rig.scalings[node],
-                                     int(rig.drive(node).read_at(index)), cycles, options.feedforward, leads[node])
-                for node, trajectory in plans.items()}
+        return setpoints_of(plans, {node: int(rig.drive(node).read_at(index)) for node in plans}, cycles)
 
     setpoints_from(0x6064)   # refuses a trajectory that does not start at the axis before enabling it
     target, capacity = _buffer_target(rig, list(plans), options)
@@ -220,6 +231,10 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
         drive.write_at(0x2200, 3, STREAM_IDLE)
     # from the drive's own target (0x607A = 0x6064 on enabling): the anchors count in its frame exactly
     setpoints = setpoints_from(0x607A)
+    if options.retarget is not None:   # from the same start positions, so what was sent stays as sent
+        starts = {node: int(sp.target_increments[0] - sp.delta_increments[0]) for node, sp in setpoints.items()}
+        options.retarget.begin(rig, planned, leads, lambda trajectories, n: setpoints_of(
+            {node: applied(feedforwards[node], t) for node, t in trajectories.items()}, starts, n))
     streamer = _Streamer(rig, setpoints, cycles, options, target, capacity)
     result = streamer.run(load)
     result.models = models
@@ -375,10 +390,11 @@ class _Streamer:
     def _loop(self) -> None:
         options, sync = self.options, self.rig.sync
         drill_cycle = None if options.stop_sending_after_s is None else options.stop_sending_after_s / DRIVE_CYCLE_S
-        end_cycle = self.cycles + self.settle_cycles
         ended = False
         while True:
             self.consumed = self._consumed()
+            if options.retarget is not None and not ended:
+                self._retarget()
             stalled = drill_cycle is not None and self.consumed >= drill_cycle
             if self.flow.sent_frames < self.flow.total_frames and not stalled:
                 self._top_up()
@@ -388,7 +404,7 @@ class _Streamer:
                 ended = True
             self._take_reports(self.monitor.poll())
             self._check_faults()
-            if self.stopped_by is not None or self.consumed >= end_cycle:
+            if self.stopped_by is not None or self.consumed >= self.cycles + self.settle_cycles:
                 return
             if sync.realtime:
                 self._check_reports_coming()
@@ -396,6 +412,23 @@ class _Streamer:
             else:
                 self._pace_lockstep()
                 sync.send()
+
+    def _retarget(self) -> None:
+        """New targets due (drives/retarget.py): the setpoints not yet sent become the spliced plans'.
+        commanded-node*.csv is written again after the stream: the loop's time is the buffer's."""
+        retarget = self.options.retarget
+        seen = len(retarget.done)
+        spliced = retarget.splice(self.consumed, self.flow.sent)
+        for done in retarget.done[seen:]:
+            self.events.add(self._drive_time_s(), 0, done.describe())
+            if done.refused:
+                self.options.log(done.describe())
+        if spliced is None:
+            return
+        self.setpoints = spliced
+        self.frames = {node: sp.frames() for node, sp in spliced.items()}
+        self.cycles = next(iter(spliced.values())).cycles
+        self.flow.total_frames = self.cycles // SETPOINTS_PER_FRAME
 
     def _consumed(self) -> int:
         """Setpoints the drives have taken since the start SYNC, as the host counts them (flow.py)."""
@@ -681,13 +714,15 @@ class _Streamer:
             longest_s = TRACE_MAX_SAMPLES * TRACE_MAX_TICKS * TRACE_TICK_S
             raise TrajectoryError("settle_s", self.options.settle_s, f"the move and its settle ({recorded_s:g} s) "
                                   f"are longer than the drive trace holds ({longest_s:g} s): settle less or trace nothing")
+        if self.options.retarget is not None:   # a new target may lengthen the move: record until the upload
+            return ticks, TRACE_MAX_SAMPLES
         return ticks, min(TRACE_MAX_SAMPLES, math.ceil(recorded_s / (ticks * TRACE_TICK_S)))
 
     def _configure_traces(self) -> None:
         signals = self.options.trace_signals
         if not signals:
             return
-        ticks, samples = self._trace_plan()
+        ticks, samples = self.trace_plan = self._trace_plan()   # kept: a retarget changes self.cycles
         for node in self.nodes:
             drive = self.rig.drive(node)
             drive.configure_trace(list(signals), ticks, samples, trigger_mode=3)
@@ -702,6 +737,9 @@ class _Streamer:
         streamed = min(self.consumed, self.cycles)
         outcomes = list(axes.values())
         self._save(axes)
+        retarget = self.options.retarget
+        if retarget is not None:
+            retarget.finish(self.consumed, self.flow.sent, stopped=self.stopped_by is not None)
         return StreamResult(
             cycles=streamed,
             missed_cycles=missed,
@@ -724,6 +762,7 @@ class _Streamer:
             host=self.host.measures,
             healed_setpoints=sum(a.healed_setpoints + a.repeated_setpoints for a in outcomes),
             warnings=self.warnings,
+            retarget=None if retarget is None else retarget.summary(),
         )
 
     def _axis_outcome(self, node: int) -> AxisOutcome:
@@ -750,7 +789,7 @@ class _Streamer:
         )
         signals = self.options.trace_signals
         if signals:
-            ticks, _ = self._trace_plan()
+            ticks, _ = self.trace_plan
             data = drive.upload_trace(len(signals))
             outcome.trace_time_s = TRACE_TICK_S * (1 + ticks * np.arange(len(data)))
             outcome.trace = {TRACE_SIGNALS[code]: data[:, k] for k, code in enumerate(signals)}
@@ -784,6 +823,8 @@ class _Streamer:
         directory = self.options.record_dir
         if directory is None:
             return
+        if self.options.retarget is not None and self.options.retarget.done:
+            self._save_commanded()   # what was sent, the spliced plans
         for node, axis in axes.items():
             if axis.trace:
                 names = ",".join(["time_s", *axis.trace])
