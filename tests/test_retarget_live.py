@@ -76,17 +76,18 @@ def test_targets_asked_for_while_streaming_move_one_axis_and_leave_the_other_on_
     """The live API: `Retargets.retarget(node, theta)` called while the stream runs (here from its progress
     callback). At the 2nd report set (80 ms in) axis 2 is sent outside its position limits together with a
     new target for axis 1: targets that come together go together or not at all, so both are refused with
-    the reason and nothing changes. At the 3rd (120 ms) axis 1 alone is replanned at once; axis 2, streamed
-    beside it, keeps its setpoints and holds its end while axis 1 finishes."""
+    the reason and nothing changes. At the next report set after that refusal axis 1 alone is replanned at
+    once; axis 2, streamed beside it, keeps its setpoints and holds its end while axis 1 finishes."""
     retargets = Retargets()
-    reports = []
+    reports, asked = [], []
 
     def on_progress(fraction):
         reports.append(fraction)
         if len(reports) == 2:
             retargets.retarget(2, 1.5)     # outside [-1, 1] rad
             retargets.retarget(1, 0.3)
-        if len(reports) == 3:
+        elif retargets.done and not asked:   # the stream loop has refused the pair
+            asked.append(len(reports))
             retargets.retarget(1, -0.2)
 
     with sim_and_rig("retarget-api", node_ids=(1, 2)) as (sim, rig):
