@@ -1,10 +1,11 @@
-"""`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/references/benchmark.py)."""
+"""`axisrig bench plan`: lock to first against ruckig and the discrete optimum, timed (planner/references/benchmark.py);
+`bench sync`: synchronised robot moves against ruckig; `bench feedforward`: the robot's feedforwards streamed."""
 from __future__ import annotations
 
 import json
 import sys
 
-from axisrig.arg_types import whole_number
+from axisrig.arg_types import seconds, whole_number
 
 
 def register(subparsers) -> None:
@@ -29,6 +30,15 @@ def register(subparsers) -> None:
     sync.add_argument("--robot", metavar="FILE", help="robot file; default examples/flexpicker.yaml")
     sync.add_argument("--json", action="store_true", help="also print the report as one JSON object (last line)")
     sync.set_defaults(run=run_sync)
+    ff = which.add_parser("feedforward", help="the pick-and-place cycle on the coupled simulated robot with each "
+                                              "torque feedforward: plate error, underruns, bus load (issue 11)")
+    ff.add_argument("--config", metavar="RIG", help="rig file; default examples/flexpicker-rig.yaml (the drives' limits)")
+    ff.add_argument("--robot", metavar="FILE", help="robot file; default examples/flexpicker.yaml")
+    ff.add_argument("--waypoints", metavar="FILE", help="the path; default examples/adept-cycle.yaml")
+    ff.add_argument("--settle", type=seconds, default=0.1, help="seconds recorded after the last setpoint")
+    ff.add_argument("--out", help="directory for the recordings (default out/bench-feedforward-<UTC time>)")
+    ff.add_argument("--json", action="store_true", help="also print the report as one JSON object (last line)")
+    ff.set_defaults(run=run_feedforward)
 
 
 def run_plan(args) -> int:
@@ -51,3 +61,9 @@ def run_sync(args) -> int:
     if args.json:
         print(json.dumps(report, default=float))
     return 0
+
+
+def run_feedforward(args) -> int:
+    from axisrig.stream_robot import run_bench
+
+    return run_bench(args)

@@ -16,11 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from axisrig.arg_types import seconds
 from axisrig.out_folder import out_folder
-from drives.config import DRIVE_CYCLE_S
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
 from drives.stream import FULL_TRACE, MIN_BUFFER_SETPOINTS, StreamOptions
@@ -208,45 +205,10 @@ def run(args) -> int:
 
 def _run_robot(args) -> int:
     """--robot: plan the synchronised move within the drives' limits, stream all four axes on the coupled sim."""
-    import robot as rb
-    from drives.rig import Rig
-    from drives.robot_stream import planned_with_feedforward, plate_following_error_mm, sim_section
-    from planner.waypoints import plan_request
-    from sim_bus import SimRig
+    from axisrig.stream_robot import run_stream
 
-    from axisrig.drives_cmd import with_in_process_timeouts
-
-    if not args.sim:
-        raise TrajectoryError("--robot", args.robot, "streams to the coupled simulated robot: add --sim")
-    config = rig_config(args)
-    robot_file = args.robot or str(rb.EXAMPLE_ROBOT)
-    nodes = list(config.node_ids)
-    limits = [config.axis(n).planner_limits for n in nodes]
-    robot = rb.load_robot(robot_file)
-    path, trajectories = planned_with_feedforward(
-        lambda drawn_in: plan_request(robot_file, args.from_pose, args.to[0] if args.to else None, args.waypoints,
-                                      drawn_in, DRIVE_CYCLE_S, None),
-        args.ff, robot, limits, [config.axis(n).inertia for n in nodes], DRIVE_CYCLE_S)
-    out = out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
-    sim = sim_section(robot_file, [t.theta[0] for t in trajectories], nodes)
-    with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
-        with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:
-            result = rig.stream(dict(zip(nodes, trajectories)),
-                                StreamOptions(feedforward=args.ff != "none", settle_s=args.settle, record_dir=out,
-                                              realtime_host=False))
-    peak, rms = plate_following_error_mm(robot, [result.axes[n] for n in nodes])
-    summary = {**result.summary(), "plate_following_error_mm": {"peak": peak, "rms": rms}, "feedforward": args.ff,
-               "plan": {k: v for k, v in path.summary().items() if k != "legs"},
-               "peak_torque_nm": [float(np.max(np.abs(result.axes[n].trace.get("torque_actual_nm", [np.nan]))))
-                                  for n in nodes]}
-    write_whole(str(out / "result.json"), lambda f: f.write(json.dumps(summary, indent=1, default=float) + "\n"))
-    if args.json:
-        print(json.dumps(summary, default=float))
-    else:
-        print(f"{path.samples} samples ({path.samples * DRIVE_CYCLE_S * 1e3:.1f} ms), feedforward {args.ff}: plate "
-              f"following error peak {peak:.3f} mm, rms {rms:.3f} mm, underruns {result.underruns}, "
-              f"bus load {result.bus_load:.0%}; recordings in {out}")
-    return 1 if result.stopped_by else 0
+    return run_stream(args, rig_config(args), lambda: out_folder(
+        "--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())))
 
 
 def _print_summary(result, out: Path) -> None:

@@ -12,11 +12,19 @@ start). The torque sent with each setpoint is one of FEEDFORWARDS:
 The plate's following error is the distance between the forward kinematics of
 the joints the drives report (their trace's actual position) and that of the
 joints they were commanded at the same instant (the trace's position demand),
-in mm: its peak and rms over the move.
+in mm: its peak and rms over the move and the settling after it. A stream that
+a drive stops (a following-error fault, 0x6065) is measured up to the stop: from
+there on the demand is the drive's quick stop, not the plan, and an error
+against it says nothing of the feedforward. Up to the stop the run is the one
+that would have gone on, so its peak is a lower bound of the whole run's
+(`PlateError.complete` False). That, and not a following-error window widened
+for a comparison, is what the report gives: the window is the drive's
+protection of the machine, and a feedforward that trips it at these limits is
+the finding, not something to configure away.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,15 +47,44 @@ def with_feedforward(kind: str, robot: rb.Robot, trajectories: list, inertias_kg
     return trajectories
 
 
-def plate_following_error_mm(robot: rb.Robot, outcomes: list) -> tuple[float, float]:
-    """(peak, rms) mm of |fk(actual joints) - fk(demanded joints)| over the axes' traces (node order)."""
+# A drive's demand off the commanded setpoint by more than this (rad, about 3 increments of a gear-33
+# axis' 16-bit encoder; the setpoints' own rounding is half an increment) is no longer the stream's.
+DEMAND_OFF_STREAM_RAD = 1e-5
+
+
+@dataclass(frozen=True)
+class PlateError:
+    """The plate's following error (mm) over the trace samples at which every drive's demand was the stream's."""
+
+    peak_mm: float
+    rms_mm: float
+    until_s: float      # drive time of the last sample counted (s)
+    complete: bool      # False: a drive stopped the stream (its demand left the setpoints) before the trace's end
+
+    def summary(self) -> dict:
+        return {"peak": self.peak_mm, "rms": self.rms_mm, "until_s": self.until_s, "complete": self.complete}
+
+
+def plate_following_error_mm(robot: rb.Robot, outcomes: list) -> PlateError | None:
+    """|fk(actual joints) - fk(demanded joints)| (mm) over the axes' traces (node order), up to a stop; None untraced.
+
+    Trace sample k (0.4 ms apart) holds the demand of setpoint k; after the last one the end is held.
+    """
+    if any(o.trace_time_s is None or "position_rad" not in o.trace for o in outcomes):
+        return None
     times = outcomes[0].trace_time_s
-    if times is None or any(o.trace_time_s is None or "position_rad" not in o.trace for o in outcomes):
-        return float("nan"), float("nan")
-    actual = np.column_stack([np.interp(times, o.trace_time_s, o.trace["position_rad"]) for o in outcomes])
-    demand = np.column_stack([np.interp(times, o.trace_time_s, o.trace["position_demand_rad"]) for o in outcomes])
-    error = 1e3 * np.linalg.norm(rb.fk(robot, actual) - rb.fk(robot, demand), axis=1)
-    return float(error.max()), float(np.sqrt(np.mean(error ** 2)))
+    n = min(len(o.trace_time_s) for o in outcomes)
+    actual = np.column_stack([o.trace["position_rad"][:n] for o in outcomes])
+    demand = np.column_stack([o.trace["position_demand_rad"][:n] for o in outcomes])
+    commanded = np.column_stack([o.commanded.theta_rad[np.minimum(np.arange(n), o.commanded.cycles - 1)]
+                                 for o in outcomes])
+    off = np.flatnonzero(np.any(np.abs(demand - commanded) > DEMAND_OFF_STREAM_RAD, axis=1))
+    counted = int(off[0]) if off.size else n
+    if counted == 0:
+        return PlateError(float("nan"), float("nan"), 0.0, False)
+    error = 1e3 * np.linalg.norm(rb.fk(robot, actual[:counted]) - rb.fk(robot, demand[:counted]), axis=1)
+    return PlateError(float(error.max()), float(np.sqrt(np.mean(error ** 2))), float(times[counted - 1]),
+                      counted == n)
 
 
 def sim_section(robot_file: str, start_joints: np.ndarray, node_ids) -> dict:
@@ -61,19 +98,19 @@ def sim_section(robot_file: str, start_joints: np.ndarray, node_ids) -> dict:
 FEEDFORWARD_MARGINS = (0.0, 0.1, 0.2, 0.3, 0.45)
 
 
-def planned_with_feedforward(plan, kind: str, robot: rb.Robot, limits: list, inertias_kg_m2: list[float], h: float):
-    """(path, trajectories): plan(limits) at the first margin whose rigid-body feedforward, and the kind sent,
-    keep every axis' tau and u limits (one plan for every kind, so that they compare like with like)."""
+def planned_with_feedforward(plan, kinds, robot: rb.Robot, limits: list, inertias_kg_m2: list[float], h: float):
+    """(path, {kind: trajectories}): plan(limits) at the first margin whose rigid-body feedforward, and every kind
+    to be sent, keep every axis' tau and u limits (one plan for every kind, so that they compare like with like)."""
     for margin in FEEDFORWARD_MARGINS:
         drawn_in = [replace(lim, u_max=lim.u_max * (1 - margin), u_min=lim.u_min * (1 - margin),
                             tau_max=lim.tau_max * (1 - margin), tau_min=lim.tau_min * (1 - margin)) for lim in limits]
         path = plan(drawn_in)
         planned = path.trajectories()
         # the margin is the rigid-body feedforward's whatever is sent, so that every kind streams one plan
-        rigid, trajectories = (with_feedforward(k, robot, planned, inertias_kg_m2) for k in ("rigid", kind))
+        sent = {kind: with_feedforward(kind, robot, planned, inertias_kg_m2) for kind in ("rigid", *kinds)}
         if all(lim.tau_min <= t.tau.min() and t.tau.max() <= lim.tau_max
                and lim.u_min <= np.diff(t.tau).min() / h and np.diff(t.tau).max() / h <= lim.u_max
-               for sent in (rigid, trajectories) for t, lim in zip(sent, limits)):
-            return path, trajectories
-    raise TrajectoryError("--ff", kind, f"leaves the drives' torque limits even with the plan's limits drawn in "
-                                        f"by {FEEDFORWARD_MARGINS[-1]:.0%}")
+               for trajectories in sent.values() for t, lim in zip(trajectories, limits)):
+            return path, {kind: sent[kind] for kind in kinds}
+    raise TrajectoryError("--ff", ",".join(kinds), f"leaves the drives' torque limits even with the plan's limits "
+                                                   f"drawn in by {FEEDFORWARD_MARGINS[-1]:.0%}")

@@ -3,11 +3,15 @@
 # 100 motor revolutions per second, 19 rad/s at the arm through the gear 33), a little inside them.
 # The rig example's limits (u 100 Nm/s, tau 0.5 Nm, w 2 rad/s) are the thesis' test values.
 #   axisrig stream --sim --config examples/flexpicker-rig.yaml --robot --waypoints examples/adept-cycle.yaml
+#   axisrig bench feedforward     (this file and the cycle: rigid-body against per-axis and no feedforward)
 bus: {interface: virtual, channel: axisrig-flexpicker, bitrate: 1000000}
 sync_period_s: 0.0008
 monitor_every_syncs: 50
 buffer_target_setpoints: 150
 missed_cycles_allowed: 50
+# the realistic simulated rig's in-position window (sim_bus.config.REALISTIC_WINDOW_INCREMENTS: its encoder
+# noise against Coulomb friction leaves the arm up to ~12 increments off; 20 increments = 58 urad at the arm)
+in_position_window_increments: 20
 axes:
   - {node_id: 1, name: upper1, gear: 33, inertia: 0.22,
      limits: {u_max: 2000, tau_max: 8.5, omega_max: 18, position_min: -0.7, position_max: 1.6}}
