@@ -19,9 +19,11 @@ one stream.
 The budget. The host replans in its stream loop: meanwhile the drives consume
 their buffers and no frame goes out, so planning and new setpoints must take
 less than the buffered setpoints' drive time (`budget_ms` in the report, 60 ms
-by default; a plan from a moving state takes about a millisecond, planner/search.py).
-In lockstep the SYNC waits for the host. The stream's lowest buffer level shows
-the margin that was left.
+by default). Measured on the IRB 340 upper arm, 0 -> 0.5 rad retargeted at 40 %
+to -0.2 or 0.9 rad: the plan 0.25 ms CPU (median), 1-2.3 ms wall in a real-time
+stream on a loaded 2-core machine, new setpoints and frames 0.3 ms (9 ms for a
+37 s stream); a 24-setpoint buffer (7 ms) still ran no underrun. In lockstep the
+SYNC waits for the host. The stream's lowest buffer level shows the margin left.
 
 A new target that cannot be planned (outside the axis' position limits, a
 planner error, a streamed file instead of a plan) or that comes after the move's
