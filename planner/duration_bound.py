@@ -23,7 +23,8 @@ with closed-form reachable sets (those of the LP reference, planner/references/
 discrete_optimum.py, which uses them too): theta as a double integrator
 (torque and velocity limits, no jerk), omega as one (jerk and torque limits),
 theta as a triple integrator with the jerk limit alone. A grid trajectory meets
-all three, so a count none of them allows is not feasible.
+all three, so a count none of them allows is not feasible: the search skips
+such counts without a scan (`relaxations_allow`, planner/search.py).
 """
 from __future__ import annotations
 
@@ -86,17 +87,23 @@ def relaxed_samples(x0: np.ndarray, finish: np.ndarray, h: float, limits: np.nda
 
 @njit(cache=True)
 def _first_relaxed(x0, finish, h, limits, k, c, first, last, omega_margin):
-    u_min, u_max, tau_min, tau_max, w_min, w_max = limits[0], limits[1], limits[2], limits[3], limits[4], limits[5]
-    a_hi, a_lo = k * (tau_max + c), -k * (tau_min + c)
     for n in range(max(1, first), last + 1):
-        T = n * h
-        if (_double_integrator_possible(T, x0[0], x0[1], finish[0], finish[1], a_hi, a_lo,
-                                        w_max + omega_margin, -w_min + omega_margin)
-                and _double_integrator_possible(T, x0[1], k * (x0[2] + c), finish[1], k * (finish[2] + c),
-                                                k * u_max, -k * u_min, a_hi, a_lo)
-                and _triple_integrator_possible(T, x0, finish, k, c, k * u_max, -k * u_min)):
+        if relaxations_allow(x0, finish, h, limits, k, c, n, omega_margin):
             return n
     return -1
+
+
+@njit(cache=True)
+def relaxations_allow(x0, finish, h, limits, k, c, n, omega_margin=0.0):
+    """Every relaxation (module docstring) can make the move in n samples; arguments as for `relaxed_samples`."""
+    u_min, u_max, tau_min, tau_max, w_min, w_max = limits[0], limits[1], limits[2], limits[3], limits[4], limits[5]
+    a_hi, a_lo = k * (tau_max + c), -k * (tau_min + c)
+    T = n * h
+    return (_double_integrator_possible(T, x0[0], x0[1], finish[0], finish[1], a_hi, a_lo,
+                                        w_max + omega_margin, -w_min + omega_margin)
+            and _double_integrator_possible(T, x0[1], k * (x0[2] + c), finish[1], k * (finish[2] + c),
+                                            k * u_max, -k * u_min, a_hi, a_lo)
+            and _triple_integrator_possible(T, x0, finish, k, c, k * u_max, -k * u_min))
 
 
 @njit(cache=True)

@@ -40,15 +40,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from planner.duration_bound import least_samples, relaxed_samples
+from planner.duration_bound import least_samples
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
-from planner.search import (FIRST_FOUND, MAX_SAMPLES, NOT_YET, at_rest, cached_scan, direction, first_intersection,
-                            patches, problem_of)
+from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
+                            problem_of)
 from planner.steps import sampled, simulate
-
-# Counts a scan from ruckig's bound tries before it looks for a better bound (it is off by 0 or 1
-# where it is tight, DESIGN.md).
-QUICK_COUNTS = 2
 
 
 def lock_to_first(x0, finish, h, limits, table):
@@ -59,31 +55,23 @@ def lock_to_first(x0, finish, h, limits, table):
     Returns (rows, patch index), rows (7, N + 1) of `steps.sampled` (t, theta, omega,
     tau, u, k, c), or None when no sample count up to MAX_SAMPLES connects them.
     """
-    k, c = table[2][0], table[3][0]
-    bound = least_samples(x0, finish, h, limits, k, c)
-    rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound, QUICK_COUNTS)
-    if patch_index == NOT_YET:
-        # ruckig's bound was loose (the weaker of asymmetric jerk limits decides): on from the
-        # relaxations' bound, which keeps the asymmetry
-        relaxed = relaxed_samples(x0, finish, h, limits, k, c, bound + QUICK_COUNTS, MAX_SAMPLES)
-        start = bound + QUICK_COUNTS if relaxed is None else relaxed
-        rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, start, 0)
+    bound = least_samples(x0, finish, h, limits, table[2][0], table[3][0])
+    rows, patch_index = lock_to_first_constant(x0, finish, h, limits, *table, bound)
     return None if patch_index < 0 else (rows, patch_index)
 
 
 @njit(cache=True)
-def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table, bound, counts):
+def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_table, bound):
     """`lock_to_first` for constant dynamics, as one compiled call; patch index -1 when none is found.
 
-    bound: a sample count no trajectory beats (`duration_bound.least_samples`; 0: none known);
-    counts > 0: give up a count-by-count scan after that many (patch index `search.NOT_YET`).
+    bound: a sample count no trajectory beats (`duration_bound.least_samples`; 0: none known).
     """
     problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
     found, u = trivial_controls(problem)
     if found:
         return sampled(x0, u, h, theta0, dtheta, k_table, c_table), 0
     rest_finish = at_rest(finish, problem)
-    n, search = first_intersection(problem, rest_finish, bound, counts)
+    n, search = first_intersection(problem, rest_finish, bound)
     if n < 0:
         return np.empty((7, 0)), n
     for every_side in (False, True):

@@ -32,22 +32,40 @@ ruckig's continuous time-optimal duration T (`planner.duration_bound`): every
 trajectory on the grid is also a continuous jerk-limited one within the same
 limits, so N h >= T, N >= ceil(T / h).
 
+Where reach is monotone. A count n connects start and finish exactly when
+the finish's side reaches the finish (some trajectory of n samples ends at or
+beyond it) and the other side falls short of it. An end that cruises (no
+acceleration: u = 0 holds its velocity and torque) can be held one sample
+longer: with constant dynamics every trajectory of n samples then has one of
+n + 1 whose end lies omega h further on (held at the finish; or held at the
+start, the rest shifted by omega h). So where the start or the finish cruises
+with side * omega >= 0 (at rest, for one), the extreme position that side
+reaches does not recede as n grows, and its reach is monotone in n: the
+search jumps to the side's first reaching count (`first_reaching`: an
+estimated jump, one sample back, bisection). With varying dynamics only an
+end at rest can be held (the shifted trajectory would meet other parameters).
+
+Counts ruled out without a scan. Between the monotone jumps the counts are
+checked one by one, each first against two necessary conditions that cost no
+patch scan: the closed-form relaxations (`duration_bound.relaxations_allow`,
+constant dynamics; they keep asymmetric jerk limits, which ruckig's bound
+cannot) and the push paths' pointwise bounds (`pointwise_gap`, constant
+dynamics, whose paths are exact): at every
+sample a trajectory lies within the forward paths' bounds from the start and
+the backward paths' from the finish, and a count whose bounds miss by a gap
+also rules out the next gap / (W h) counts (a sample moves at most W h, W the
+larger velocity limit). Only a count that passes both is scanned.
+
 Why the cost is linear in the move where the bound is tight. One scan of n
 samples (`patches.best_patches`) looks at each switch sample p once, and at
 each p at a run of sync lengths q no longer than the torque range over u h,
-whatever n; the paths cost a step per sample. A rest start or finish makes
-reach monotone (the axis can wait there), so the jump search
-(`first_intersection`) checks the bound and lands. A moving start and finish
-scan the counts one by one upward from the bound (reach need not be monotone:
-the axis cannot wait), so they cost one scan per count between the bound and N.
-With symmetric u limits ruckig's bound lay 0 or 1 below N on 311 of 313 seeded
-cases (seed 11, random and moving-state; DESIGN.md, "A lower bound on the
-sample count"): one or two scans. Where the weaker of asymmetric jerk limits
-decides, ruckig (one symmetric jerk limit) is loose: after `lock_to_first.QUICK_COUNTS` failed
-counts the search goes on from the closed-form relaxations' bound
-(`duration_bound.relaxed_samples`), which keeps the asymmetry; where that is
-loose too (up to ~200 counts below N measured) the cost is a scan per count,
-not linear.
+whatever n; the paths cost a step per sample. With symmetric u limits
+ruckig's bound lay 0 or 1 below N on 311 of 313 seeded cases (seed 11, random
+and moving-state; DESIGN.md, "A lower bound on the sample count"): one or two
+scans. Where the weaker of asymmetric jerk limits decides, ruckig (one
+symmetric jerk limit) is loose by up to ~200 counts; the monotone jumps and
+the two conditions above leave a few scans of those (measured in
+`axisrig bench plan`'s moving group), not one per count.
 
 Time reversal. Run backward in time and mirrored, an axis with constant
 dynamics, no external torque and symmetric torque limits obeys the same
@@ -65,6 +83,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from planner.duration_bound import relaxations_allow
 from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, COMBINATIONS, DOWN_BACKWARD,
                              DOWN_FORWARD, FORWARD_FRAMES, PATCH_FIELDS, REFLECTIONS, UP_BACKWARD, UP_FORWARD,
                              best_patches)
@@ -76,7 +95,6 @@ CACHE_SLOTS = 16
 MIN_LENGTH = 16  # samples of path allocated at least
 COMPLETE = 0
 FIRST_FOUND = 1
-NOT_YET = -2  # first_intersection gave up after the counts it was given
 
 Problem = namedtuple("Problem", "x0 finish h limits theta0 dtheta k_table c_table tol mirrored")
 Search = namedtuple("Search", "fwd fwd_u bwd bwd_u done scans")
@@ -238,19 +256,19 @@ def direction(problem):
 
 
 @njit(cache=True)
-def reaches(search, n, estimate, problem):
-    """(reached, shortfall): whether some patch of n samples on the finish's side ends at or
-    beyond the finish (ahead) / at or before it (behind), and if not by how much it falls short (rad).
+def reaches(search, n, estimate, problem, side):
+    """(reached, shortfall): whether some patch of n samples on side ends at or beyond the finish
+    in that direction (side +1: at or above it, -1: at or below), and if not by how much it misses (rad).
 
     The push-up paths bound from above what n samples can reach (thesis
-    Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67), so only
-    the finish's side can reach it. The first patch found will do. estimate:
+    Eqs. 2.53, 2.66), the push-down paths from below (2.59, 2.67): the finish's
+    side reaches it if any trajectory ends at or beyond it, the other side if any
+    falls short of it (`falls_short`). The first patch found will do. estimate:
     look only at the first patch at all (latest switch first, usually the
     furthest): a reach is still certain, a shortfall only an estimate.
     """
-    d = direction(problem)
-    above, below = patches(search, n, d, 2 * d if estimate else d, problem)
-    reached, short = (above, below) if d > 0 else (below, above)
+    above, below = patches(search, n, side, 2 * side if estimate else side, problem)
+    reached, short = (above, below) if side > 0 else (below, above)
     if _any_finite(reached):
         return True, 0.0
     return False, np.min(np.abs(short[:, 0] - problem.finish[0]))
@@ -278,12 +296,11 @@ def falls_short(search, n, rest_finish, problem):
 
 
 @njit(cache=True)
-def _top_speed(search, n, problem):
-    """The largest |omega| (rad/s) on the finish side's forward paths' first n samples."""
-    d = direction(problem)
-    _compute_side(search, d, problem)
+def _top_speed(search, n, side, problem):
+    """The largest |omega| (rad/s) on side's forward paths' first n samples."""
+    _compute_side(search, side, problem)
     top = 0.0
-    for i in side_sets(d)[0]:
+    for i in side_sets(side)[0]:
         for s in range(n + 1):
             top = max(top, abs(search.fwd[i, s, 1]))
     return top
@@ -292,27 +309,121 @@ def _top_speed(search, n, problem):
 @njit(cache=True)
 def at_rest(x, problem):
     """No velocity and no acceleration (within rounding of the torque range)."""
-    _, c = k_c_at(x[0], problem.theta0, problem.dtheta, problem.k_table, problem.c_table)
-    return x[1] == 0.0 and abs(x[2] + c) <= 1e-9 * (problem.limits[3] - problem.limits[2])
+    return x[1] == 0.0 and _cruising(x, problem)
 
 
 @njit(cache=True)
-def first_intersection(problem, rest_finish, bound, counts=0):
+def _cruising(x, problem):
+    """No acceleration (within rounding of the torque range): u = 0 holds the velocity and torque."""
+    _, c = k_c_at(x[0], problem.theta0, problem.dtheta, problem.k_table, problem.c_table)
+    return abs(x[2] + c) <= 1e-9 * (problem.limits[3] - problem.limits[2])
+
+
+@njit(cache=True)
+def holds_toward(problem, side):
+    """Reach on side is monotone in the count (module docstring, "Where reach is monotone"):
+    the start or the finish cruises with side * omega >= 0, at rest if the dynamics vary."""
+    constant = problem.k_table.shape[0] == 1
+    for x in (problem.x0, problem.finish):
+        if _cruising(x, problem) and side * x[1] >= 0.0 and (constant or x[1] == 0.0):
+            return True
+    return False
+
+
+@njit(cache=True)
+def _relaxations_allow(n, problem):
+    """The closed-form relaxations (`duration_bound`) allow n samples; always with varying dynamics."""
+    if problem.k_table.shape[0] != 1:
+        return True
+    return relaxations_allow(problem.x0, problem.finish, problem.h, problem.limits, problem.k_table[0],
+                             problem.c_table[0], n)
+
+
+@njit(cache=True)
+def _top_limit_speed(problem):
+    """max(w_max, -w_min) (rad/s), a rounding above: no sample moves farther than it times h."""
+    return max(problem.limits[5], -problem.limits[4]) * (1.0 + 1e-9)
+
+
+@njit(cache=True)
+def pointwise_gap(search, n, problem):
+    """By how much (rad, beyond a rounding slack) the push paths' pointwise bounds rule out n samples; <= 0: they do not.
+
+    At every sample s a trajectory from the start lies between the forward
+    push-down and push-up paths (thesis Eqs. 2.53, 2.59), and one that ends on
+    the finish n - s samples later between the backward ones (2.66, 2.67). If
+    the highest the start can be at s lies below the lowest from which the
+    finish can still be reached in time (or the mirror image), no trajectory of
+    n samples exists; the gap is the largest such miss. A count j samples later
+    moves each backward bound by at most W h per sample (W = max(w_max, -w_min),
+    the most a sample within the velocity limits moves), so it misses by at
+    least gap - j W h: every count up to gap / (W h) later is ruled out too.
+    """
+    _compute_side(search, 0, problem)
+    fwd, bwd = search.fwd, search.bwd
+    gap = -np.inf
+    for s in range(n + 1):
+        r = n - s
+        start_high, start_low, finish_low, finish_high = -np.inf, np.inf, np.inf, -np.inf
+        for i in UP_FORWARD:
+            start_high = max(start_high, fwd[i, s, 0])
+        for i in DOWN_FORWARD:
+            start_low = min(start_low, fwd[i, s, 0])
+        for i in UP_BACKWARD:
+            finish_low = min(finish_low, bwd[i, r, 0])
+        for i in DOWN_BACKWARD:
+            finish_high = max(finish_high, bwd[i, r, 0])
+        gap = max(gap, finish_low - start_high, start_low - finish_high)
+    slack = 1e-9 * max(1.0, abs(problem.x0[0]), abs(problem.finish[0]))
+    return gap - slack
+
+
+@njit(cache=True)
+def first_reaching(search, low, side, problem):
+    """(n, search): the least count >= low whose patches on side reach the finish (`reaches`), where
+    that is monotone in the count (`holds_toward`); n = -1: none up to MAX_SAMPLES.
+
+    Jumps by the estimated shortfall over the top speed, then looks one sample
+    back and bisects down to low if that count reaches too.
+    """
+    reached, shortfall = reaches(search, low, True, problem, side)
+    high = low
+    while not reached:
+        if high > MAX_SAMPLES:
+            return -1, search
+        search = sized(search, high, problem)
+        speed = _top_speed(search, high, side, problem)
+        jump = shortfall / (speed * problem.h) if speed > 0 and math.isfinite(shortfall) else high
+        high += max(1, int(min(jump, high)) + 1)
+        search = sized(search, high, problem)
+        reached, shortfall = reaches(search, high, True, problem, side)
+    # The jump usually lands on the answer, so look one sample back first; else bisect down to low
+    # (low - 1 need not fail: then the bisection ends on low).
+    if high > low and reaches(search, high - 1, False, problem, side)[0]:
+        short, high = low - 1, high - 1
+        while high - short > 1:
+            mid = (short + high) // 2
+            if reaches(search, mid, False, problem, side)[0]:
+                high = mid
+            else:
+                short = mid
+    return high, search
+
+
+@njit(cache=True)
+def first_intersection(problem, rest_finish, bound):
     """(n, search): the least sample count whose patches bracket the finish position (n = -1: none).
 
     bound: a sample count no trajectory can beat (`duration_bound`, ruckig's
     continuous optimum; 0 when there is none); the search starts there
-    (module docstring, "Where the search starts"). counts > 0: a search that
-    scans the counts one by one gives up after that many (n = NOT_YET), so that
-    the caller can look for a better bound.
+    (module docstring, "Where the search starts").
 
-    Rest finish or rest start: whether the finish's side reaches the finish is
-    monotone in n (one can wait at the finish, or at the start before moving),
-    so from a lower bound the search jumps by the estimated shortfall over the
-    top speed, checks one sample back and bisects if needed; from the least count
-    that reaches, the first that also falls short is the least of all (any count
-    between that did both would connect start and finish). Otherwise the counts
-    are scanned upward from the bound (they may have gaps).
+    A count connects start and finish when the finish's side reaches it and
+    the other side falls short of it (any count between two such trajectories
+    would, by interpolation). Counts the relaxations rule out are skipped;
+    where a side's reach is monotone in the count (`holds_toward`) the search
+    jumps to its first reaching count (`first_reaching`); the rest is checked
+    count by count (module docstring, "Where reach is monotone").
     """
     x0, finish, h, limits = problem.x0, problem.finish, problem.h, problem.limits
     # |omega| never exceeds the top speed, so no fewer samples can cover the distance
@@ -322,40 +433,46 @@ def first_intersection(problem, rest_finish, bound, counts=0):
     # Room for a little more than the bound: the answer mostly lies there, and paths cost per
     # sample. ruckig's bound is mostly the answer itself (module docstring); the others are looser.
     search = new_search(low + (low // 16 if bound > 0 else low // 4) + MIN_LENGTH)
-    if not (rest_finish or at_rest(x0, problem)):
-        for n in range(low, low + counts if counts > 0 else MAX_SAMPLES):
-            search = sized(search, n, problem)
-            if reaches(search, n, False, problem)[0] and falls_short(search, n, False, problem):
-                return n, search
-        return NOT_YET if counts > 0 else -1, search
-    # fewer than low samples cannot reach; jump on estimated shortfalls to a count that does
-    reached, shortfall = reaches(search, low, True, problem)
-    high = low
-    while not reached:
-        if high > MAX_SAMPLES:
-            return -1, search
-        search = sized(search, high, problem)
-        speed = _top_speed(search, high, problem)
-        jump = shortfall / (speed * h) if speed > 0 and math.isfinite(shortfall) else high
-        high += max(1, int(min(jump, high)) + 1)
-        search = sized(search, high, problem)
-        reached, shortfall = reaches(search, high, True, problem)
-    # The jump usually lands on the answer, so look one sample back first; else bisect
-    # between the lower bound and there.
-    if high > low and reaches(search, high - 1, False, problem)[0]:
-        short, high = low - 1, high - 1
-        while high - short > 1:
-            mid = (short + high) // 2
-            if reaches(search, mid, False, problem)[0]:
-                high = mid
-            else:
-                short = mid
-    while not falls_short(search, high, rest_finish, problem):
-        high += 1
-        if high > MAX_SAMPLES:
-            return -1, search
-        search = sized(search, high, problem)
-    return high, search
+    d = direction(problem)
+    monotone_reach, monotone_short = holds_toward(problem, d), holds_toward(problem, -d)
+    # the least count known to reach / to fall short, on a monotone side (every later count does too)
+    reach_from = short_from = MAX_SAMPLES + 1
+    n = low
+    while n <= MAX_SAMPLES:
+        if not _relaxations_allow(n, problem):
+            n += 1
+            continue
+        search = sized(search, n, problem)
+        if monotone_reach and n < reach_from:
+            reach_from, search = first_reaching(search, n, d, problem)
+            if reach_from < 0:
+                return -1, search
+            if reach_from > n:
+                n = reach_from
+                continue
+        if not (monotone_reach and monotone_short) and problem.k_table.shape[0] == 1:
+            gap = pointwise_gap(search, n, problem)
+            if gap > 0.0:
+                # no count up to gap / (W h) later closes it (`pointwise_gap`)
+                n += max(1, int(math.ceil(gap / (_top_limit_speed(problem) * h))))
+                continue
+        if rest_finish:
+            # with the held patches of n - 1 samples (`falls_short`); monotone: the finish is held
+            short = falls_short(search, n, True, problem)
+        elif monotone_short and n < short_from:
+            short_from, search = first_reaching(search, n, -d, problem)
+            if short_from < 0:
+                return -1, search
+            if short_from > n:
+                n = short_from
+                continue
+            short = True
+        else:
+            short = monotone_short or reaches(search, n, False, problem, -d)[0]
+        if short and (monotone_reach or reaches(search, n, False, problem, d)[0]):
+            return n, search
+        n += 1
+    return -1, search
 
 
 @njit(cache=True)
