@@ -143,11 +143,11 @@ def require_finite(field: str, value) -> float:
 def require_in_range(field: str, value, unit: str, positive: bool = False, where: str = "") -> float:
     """A finite number whose magnitude is 0 or within NUMERIC_RANGE (> 0 if positive), in SI units."""
     number = require_finite(field, value)
-    unit = f" {unit}" if unit else ""
-    if positive and not number > 0:
-        raise PlannerInputError(field, value, f"must be > 0{unit}{where}")
     low, high = NUMERIC_RANGE
-    if number != 0 and not low <= abs(number) <= high:
+    if (positive and not number > 0) or (number != 0 and not low <= abs(number) <= high):
+        unit = f" {unit}" if unit else ""
+        if positive and not number > 0:
+            raise PlannerInputError(field, value, f"must be > 0{unit}{where}")
         raise PlannerInputError(field, value, f"must have a magnitude within [{low:g}, {high:g}]{unit}{where} "
                                               "(the planner's numeric range)")
     return number
@@ -176,14 +176,18 @@ def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_
     All within the numeric range (`require_in_range`).
     """
     validate_constants(model)
-    probes = np.linspace(theta_low, theta_high, 257) if model.varying else np.array([theta_low])
-    # one call of each function on every probe; a probe that breaks a rule is then named by k_and_c
-    inertia, tau_ext = _on_grid(model.inertia, probes), _on_grid(model.tau_ext, probes)
-    low, high = NUMERIC_RANGE
-    broken = ~(np.isfinite(inertia) & (inertia >= low) & (inertia <= high) & np.isfinite(tau_ext)
-               & (limits.tau_min < -tau_ext) & (-tau_ext < limits.tau_max))
-    for theta in probes[broken][:1]:
-        _, tau_ext = model.k_and_c(float(theta))
+    if model.varying:
+        probes = np.linspace(theta_low, theta_high, 257)
+        # one call of each function on every probe; a probe that breaks a rule is then named by k_and_c
+        inertia, tau_ext = _on_grid(model.inertia, probes), _on_grid(model.tau_ext, probes)
+        low, high = NUMERIC_RANGE
+        broken = ~(np.isfinite(inertia) & (inertia >= low) & (inertia <= high) & np.isfinite(tau_ext)
+                   & (limits.tau_min < -tau_ext) & (-tau_ext < limits.tau_max))
+        probes = probes[broken][:1].tolist()
+    else:
+        probes = [theta_low]   # constants: one point, in plain floats (a plan costs tens of microseconds)
+    for theta in probes:
+        _, tau_ext = model.k_and_c(theta)
         where = f" at theta = {theta:.6g} rad" if model.varying else ""
         if not limits.tau_min < -tau_ext < limits.tau_max:
             raise PlannerInputError(

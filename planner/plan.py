@@ -79,8 +79,9 @@ def require_sample_bound(start: State, finish: State, limits: Limits, model: Axi
     search sizes its paths.
     """
     _, _, k_table, c_table = table
-    k_top = float(k_table.max())
-    accel_torque = max(limits.tau_max + c_table.max(), -(limits.tau_min + c_table.min()))
+    k_top = _extremes(k_table)[1]
+    c_low, c_high = _extremes(c_table)
+    accel_torque = max(limits.tau_max + c_high, -(limits.tau_min + c_low))
     distance = abs(finish.theta - start.theta)
     speed = max(limits.w_max, -limits.w_min)
     jerk = max(limits.u_max, -limits.u_min)
@@ -100,6 +101,13 @@ def require_sample_bound(start: State, finish: State, limits: Limits, model: Axi
     if samples > MAX_SAMPLES:
         raise PlannerInputError("finish", finish, f"the move needs at least {samples:.3g} samples of h = {model.h:g} s, "
                                                   f"more than the bound of {MAX_SAMPLES}")
+
+
+def _extremes(values) -> tuple[float, float]:
+    """(min, max) of a dynamics table's column, in floats (one point: no numpy reductions, which cost microseconds)."""
+    if len(values) == 1:
+        return float(values[0]), float(values[0])
+    return float(values.min()), float(values.max())
 
 
 def trajectory_from_rows(rows, patch_index: int, h: float) -> Trajectory:
