@@ -1,70 +1,17 @@
-"""Varying dynamics: patches made exact under the model, and the end corrected onto the finish.
+"""Varying dynamics: the end of a trajectory corrected onto the finish in the model itself.
 
 Interpolating two patched trajectories is exact only while the axis is
-linear; with position-dependent inertia and external torque the patches are
-first refined in the true model, and what is left at the end is removed by a
-least-norm change spread over every control.
+linear; with position-dependent inertia and external torque what is left at
+the end is removed by a least-norm change spread over every control
+(Gauss-Newton, `weighted_correction`), weighed off the controls on a limit
+where it matters (`correct_end_within`; `varying_plan`).
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from planner.steps import k_c_at, push_path, real_step, simulate
-
-
-@njit(cache=True)
-def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta0, dtheta, k_table, c_table):
-    """Controls (n,) of a patch made exact under varying dynamics, and where it ends.
-
-    The search held k and c at F_p over the window and took the backward path
-    from the finish as shift-invariant. Here the backward path is recomputed
-    from the patch's own end (v, omega_f, tau_f), the window is stepped with the
-    parameters of every sample and its a, b corrected by Newton's method (the
-    held-parameter sensitivities as Jacobian), until v settles. Returns
-    (ok, v, u); ok is False when a or b leave the u limits.
-    """
-    fi = int(patch[1])
-    p = int(patch[3])
-    q = int(patch[4])
-    j = n - p - q - 2
-    u_sync = patch[5]
-    a = patch[6]
-    b = patch[7]
-    value = patch[0]
-    end = finish.copy()
-    k0, c0 = k_c_at(fwd[fi, p, 0], theta0, dtheta, k_table, c_table)
-    for _ in range(8):
-        end[0] = value
-        back, back_u = push_path(end, j, m_back, -1.0, h, limits, theta0, dtheta, k_table, c_table, landing)
-        for _ in range(4):
-            theta = fwd[fi, p, 0]
-            omega = fwd[fi, p, 1]
-            tau = fwd[fi, p, 2]
-            for step in range(q + 2):
-                u = a if step == 0 else (b if step == q + 1 else u_sync)
-                theta, omega, tau = real_step(theta, omega, tau, u, h, theta0, dtheta, k_table, c_table)
-            total = (back[j, 2] - tau) / h
-            da = ((back[j, 1] - omega) - total * k0 * h * h / 2.0) / (k0 * h * (q + 1) * h)
-            a += da
-            b += total - da
-        moved = theta - back[j, 0]
-        value += moved
-        if abs(moved) <= 1e-14 * max(1.0, abs(value)):
-            break
-    slack = 1e-9 * (limits[1] - limits[0])
-    ok = (limits[0] - slack <= a <= limits[1] + slack and limits[0] - slack <= b <= limits[1] + slack
-          and abs(moved) <= 1e-9 * max(1.0, abs(value)))
-    u = np.empty(n)
-    for i in range(p):
-        u[i] = fwd_u[fi, i]
-    u[p] = a
-    for i in range(q):
-        u[p + 1 + i] = u_sync
-    u[p + q + 1] = b
-    for i in range(j):
-        u[p + q + 2 + i] = back_u[j - 1 - i]
-    return ok, value, u
+from planner.steps import k_c_at, simulate
 
 
 # Gauss-Newton rounds of `correct_end` at most, and where they stop (relative to position and 1 rad/s, 1 Nm).

@@ -4,16 +4,17 @@ One construction serves `plan` (the least count) and `fixed_count` (a given
 count), and why its result is right:
 
 1. At a count n the search's patches (forward path, window, backward path;
-   the search holds k and c at each path's samples) are made exact under the
-   model (`varying.refine_patch`): the backward path is recomputed from the
-   patch's own end and the window's two ramp controls corrected until the
-   patch meets the finish's velocity and torque in the model itself. Two such
-   patches on either side of the finish are interpolated (the axis is nearly
-   linear between two trajectories this close), and the small end error left
-   is removed by a least-norm change spread over the controls, weighed off
-   those on a limit (`varying.correct_end_within`). The nearest pair of the
-   held-parameter scan is refined first; only if it does not bracket the
-   finish once exact is every patch refined.
+   the paths are stepped with the parameters of every step, the patch's
+   window and the backward path's shift with those where the search holds
+   them) nearest the finish on either side are interpolated, as lock to first
+   does for constant dynamics. Under varying dynamics that end is off the
+   finish by what the held parameters miss; a least-norm change spread over
+   the controls, weighed off those on a limit (`varying.correct_end_within`,
+   Gauss-Newton in the model itself), puts it on the finish to rounding.
+   Making each patch exact first (Newton on its window's ramps with its
+   backward path recomputed) cost 0.1-0.7 ms a patch and failed on most
+   (its ramps left the u limits): on the 32 cases of `axisrig bench plan`'s
+   varying group it changed no sample count, and it is not done.
 2. The result is checked in the model: every limit (omega between samples
    too) within LIMIT_TOLERANCE of its size, and the finish met in all three
    states to the caller's tolerance. Nothing else is returned.
@@ -42,10 +43,9 @@ from numba import njit
 from planner.errors import PlanningFailed
 from planner.model import AxisModel, Limits, State, require_finite, validate_dynamics
 from planner.lock_to_first import blend, candidates, closest_pair, held_controls, trivial_controls
-from planner.patches import BACKWARD_FRAMES
 from planner.search import at_rest, first_intersection, new_search, problem_of, sized, MIN_LENGTH
 from planner.steps import sampled
-from planner.varying import correct_end_within, refine_patch
+from planner.varying import correct_end_within
 
 # Plans of one count at most: the limits as given, then drawn in where the last one broke them.
 ATTEMPTS = 5
@@ -173,14 +173,14 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
 
 @njit(cache=True)
 def rows_at_count(search, n, problem, rest_finish, limits, tolerance):
-    """(status, rows, patch index): the interpolated exact pair of n samples corrected onto the finish (module docstring).
+    """(status, rows, patch index): the interpolated pair of n samples corrected onto the finish (module docstring).
 
     status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
     OUTSIDE: they do not; BLOCKED: no pair brackets the finish.
     """
     x0, finish, h = problem.x0, problem.finish, problem.h
     theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
-    found, u_above, u_below, above, below = refined_pair(search, n, problem, rest_finish)
+    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish)
     if not found:
         return BLOCKED, np.empty((7, 0)), -1
     u, patch_index = blend(above, below, u_above, u_below, finish[0])
@@ -192,53 +192,17 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance):
 
 
 @njit(cache=True)
-def refined_pair(search, n, problem, rest_finish):
-    """(found, u_above, u_below, row_above, row_below): two candidates of n samples around the finish.
-
-    Patches made exact by `refine_patch` count where two of them bracket the
-    finish (the nearest held-parameter pair is refined first, then all);
-    else the nearest held-parameter pair as it is, its end left to the
-    correction. Patches of both sides are tried last.
-    """
-    theta_f = problem.finish[0]
+def nearest_pair(search, n, problem, rest_finish):
+    """(found, u_above, u_below, row_above, row_below): the nearest candidates of n samples above and
+    below the finish (`lock_to_first.closest_pair`), the finish's side first, then both sides."""
     for every_side in (False, True):
         rows = candidates(search, n, problem, rest_finish, False, every_side)
-        above, below = closest_pair(rows, theta_f)
-        if above >= 0:
-            ok_a, row_a, u_a = _refined(rows[above], n, search, problem)
-            ok_b, row_b, u_b = _refined(rows[below], n, search, problem)
-            if ok_a and ok_b and row_a[1] >= theta_f >= row_b[1]:
-                return True, u_a, u_b, row_a, row_b
-        exact = np.empty_like(rows)
-        exact_u = np.empty((rows.shape[0], n))
-        count = 0
-        for i in range(rows.shape[0]):
-            ok, row, u = _refined(rows[i], n, search, problem)
-            if ok:
-                exact[count] = row
-                exact_u[count] = u
-                count += 1
-        hi, lo = closest_pair(exact[:count], theta_f)
-        if hi >= 0:
-            return True, exact_u[hi], exact_u[lo], exact[hi], exact[lo]
+        above, below = closest_pair(rows, problem.finish[0])
         if above >= 0:
             return (True, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
                     rows[above], rows[below])
     empty = np.empty(0)
     return False, empty, empty, empty, empty
-
-
-@njit(cache=True)
-def _refined(row, n, search, problem):
-    """(ok, row with its exact end position, n controls held at the finish after the row's count)."""
-    frame = BACKWARD_FRAMES[int(row[3])]
-    refined = row.copy()
-    ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search.fwd, search.fwd_u, problem.finish, frame[0],
-                                     frame[2] > 0, problem.h, problem.limits, problem.theta0, problem.dtheta,
-                                     problem.k_table, problem.c_table)
-    controls = np.zeros(n)
-    controls[:u.shape[0]] = u
-    return ok, refined, controls
 
 
 @njit(cache=True)
