@@ -139,10 +139,13 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
-        for step in range(p_top + 1):
+        step = -1
+        while step < p_top:
+            step += 1
             # p_first down to 0, then p_top down to p_first + 1
             p = p_first - step if step <= p_first else p_top + p_first + 1 - step
             after_next = p != p_first and p != p_top   # p + 1 was looked at just before
+            repeated = not mirrored   # every patch of this p repeats one of p + 1 (the skip below)
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
             x[2] = fwd[fi, p, 2]
@@ -174,6 +177,7 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                         # both paths cruise at one velocity over this whole run: its patches are those
                         # of p + 1, looked at just before, moved back a sample (same a, b and value)
                         continue
+                    repeated = False
                     for q in range(first, last + 1):
                         j = n - p - q - 2
                         # most windows of the run need a or b beyond the u limits: skip those first
@@ -198,6 +202,10 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                                 return hi, lo
                         if stop == 2 or stop == -2:
                             return hi, lo
+            if repeated and after_next and p > cruise_f:
+                # so do those of every p down to cruise_f: the forward path's state, the q runs and
+                # the backward states they meet stay the same (j only grows into the cruise)
+                step += p - cruise_f
     return hi, lo
 
 
