@@ -122,8 +122,8 @@ def test_a_short_move_across_a_steep_inertia_table_plans_onto_the_finish():
     """Found by the test above in a CI run: -9 mrad while the inertia falls from 0.1 to 0.056 kg m^2
     (gear 10, u 100 Nm/s, tau 1 Nm, w 1 rad/s). The end correction overshot u by 9 % and then, against
     u drawn in to 81 Nm/s, by 55 %, so the retries reversed the limits and plan() failed (PlanningFailed);
-    now a violation that large ends the retries and the exact-count landing takes over. (Its count is not
-    the least: 88 samples here where fixed_count.least_count_trajectory finds 74.)"""
+    now a violation that large ends the retries of that count and the next count is planned
+    (planner/varying_plan.py): 74 samples, where plan() gave 88 before the one retry mechanism."""
     limits = Limits(100.0, -100.0, 1.0, -1.0, 1.0, -1.0)
     inertia = table_function("inertia", [-0.009, 0.0], [10.0 ** -1.25, 10.0 ** -1.0])
     model = AxisModel(inertia=inertia, gear=10.0, tau_ext=0.0)
