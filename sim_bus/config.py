@@ -196,7 +196,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
         except UnicodeDecodeError:
             raise SimConfigError("config", str(path), "cannot be read: not UTF-8 text") from None
         except yaml.YAMLError as error:
-            raise SimConfigError("config", str(path), f"is not valid YAML: {error}") from None
+            raise SimConfigError("config", str(path), f"is not valid YAML ({str(error).splitlines()[0]})") from None
     if not isinstance(data, dict):
         raise SimConfigError("config", data, "must be a mapping")
     prefix = "sim"

@@ -127,3 +127,12 @@ def test_a_rest_torque_of_zero_is_shown_as_0_not_minus_0(capsys):
     assert "finish = State(theta=0.05, omega=0.0, tau=0.0): the move needs at least" in err
     err = refused(capsys, "plan", "--start", "0,0,0", "--finish", "0.05,0,0", "--tau-max", "0.1", "--tau-min", "0.05")
     assert "i.e. 0.05 < 0 < 0.1 Nm" in err
+
+
+@pytest.mark.parametrize("argv", [["sim", "--duration", "0.1"], ["drives", "scan", "--sim"]], ids=lambda argv: argv[0])
+def test_a_rig_file_that_is_not_yaml_is_one_line(capsys, tmp_path, argv):
+    """yaml's own message spans six lines with the file's text; `sim --config` printed all of them."""
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("axes: [{node_id: 1}\n")
+    err = refused(capsys, *argv, "--config", rig)
+    assert f"config = '{rig}': is not valid YAML (while parsing a flow sequence)" in err
