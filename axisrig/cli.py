@@ -39,7 +39,9 @@ class _OneLineParser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"-(\.?\d|inf|nan)", re.IGNORECASE)
 
     def error(self, message: str):  # noqa: D401 - argparse API
-        raise UserError(f"{self.prog}: {message}")
+        # main() puts "axisrig: " before it; the subcommand ("plan", "drives set") follows, as it stands in prog
+        command = self.prog.partition(" ")[2]
+        raise UserError(f"{command}: {message}" if command else message)
 
 
 def build_parser() -> argparse.ArgumentParser:

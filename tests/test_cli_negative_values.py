@@ -29,7 +29,7 @@ def test_a_negative_start_and_a_negative_exponent_are_values(capsys):
 
 def test_an_unknown_option_is_still_one_line_and_exit_2(capsys):
     code, out, err = run(capsys, "plan", "--to", "0.05", "-x")
-    assert code == 2 and out == "" and err.strip() == "axisrig: axisrig: unrecognized arguments: -x"
+    assert code == 2 and out == "" and err.strip() == "axisrig: unrecognized arguments: -x"
 
 
 def test_minus_infinity_and_minus_nan_reach_the_flags_own_rule(capsys):
@@ -39,3 +39,13 @@ def test_minus_infinity_and_minus_nan_reach_the_flags_own_rule(capsys):
     assert code == 2 and out == "" and err.strip() == "axisrig: sctrl_kv = -inf: must be finite"
     code, out, err = run(capsys, "plan", "--to", "-NaN")
     assert code == 2 and out == "" and err.strip() == "axisrig: finish.theta = nan: must be a finite number"
+
+
+def test_argparse_complaints_name_the_subcommand_once(capsys):
+    """They read 'axisrig: axisrig plan: argument ...': the program's name twice."""
+    code, out, err = run(capsys, "plan", "--to")
+    assert code == 2 and err.strip() == "axisrig: plan: argument --to: expected one argument"
+    code, out, err = run(capsys, "drives", "set", "1", "sctrl_kv")
+    assert code == 2 and err.strip() == "axisrig: drives set: the following arguments are required: value"
+    code, out, err = run(capsys, "nosuch")
+    assert code == 2 and err.strip().startswith("axisrig: argument command: invalid choice: 'nosuch'")
