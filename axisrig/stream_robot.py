@@ -129,6 +129,10 @@ def comparison(runs: list[RobotRun]) -> dict:
     checks["bus_load_percent"] = {"value": max(run.result.bus_load for run in runs), "max": MAX_BUS_LOAD_PERCENT,
                                   "pass": all(run.result.bus_load <= MAX_BUS_LOAD_PERCENT for run in runs)}
     dwell_s = [n * path.h for n in path.dwell_samples if n]
+    # where the gripper acts: the plate's error as the cycle arrives at a dwell and half-way through it (its end
+    # is no measure: the torque feedforward, sent ahead by the current loop's delay, starts the next leg early)
+    dwells = [{"point": i, "arrive_mm": float(rigid.plate.error_mm[max(start - 1, 0)]),
+               "mid_mm": float(rigid.plate.error_mm[start + n // 2 - 1])} for i, (start, n) in enumerate(_dwells(path)) if n]
     return {
         "runs": {run.kind: {**run.plate.summary(), "stopped_by": run.result.stopped_by,
                             "underruns": run.result.underruns, "bus_load_percent": run.result.bus_load,
@@ -137,9 +141,19 @@ def comparison(runs: list[RobotRun]) -> dict:
         "checks": checks, "pass": all(c["pass"] for c in checks.values()),
         "cycle": {"duration_s": path.samples * path.h, "dwell_s": dwell_s,
                   "motion_s": path.samples * path.h - sum(dwell_s), "vendor_s": VENDOR_CYCLE_S,
+                  "rigid_plate_error_at_dwells": dwells,
                   "corners": "every waypoint a stop at rest (vendors round the corners into an arch)",
                   "excluded": "settling into the in-position window after the last setpoint; the host's start-up"},
     }
+
+
+def _dwells(path) -> list[tuple[int, int]]:
+    """(first sample, samples) of the dwell at each point of a waypoint path (PathPlan.trajectories' order)."""
+    starts, sample = [], 0
+    for leg, dwell in zip(path.legs, path.dwell_samples):
+        starts.append((sample, dwell))
+        sample += dwell + leg.move.samples
+    return starts + [(sample, path.dwell_samples[-1])]
 
 
 def format_comparison(report: dict) -> str:
@@ -158,6 +172,9 @@ def format_comparison(report: dict) -> str:
     lines.append(f"cycle {c['duration_s'] * 1e3:.1f} ms planned: motion {c['motion_s'] * 1e3:.1f} ms + dwells "
                  f"{' + '.join(f'{d * 1e3:.1f}' for d in c['dwell_s'])} ms; vendors ~{c['vendor_s'] * 1e3:.0f} ms "
                  f"(0.1 kg, two 35 ms dwells); {c['corners']}; not included: {c['excluded']}")
+    for d in c["rigid_plate_error_at_dwells"]:
+        lines.append(f"dwell at point {d['point']}: rigid plate error {d['arrive_mm']:.3f} mm on arrival, "
+                     f"{d['mid_mm']:.3f} mm half-way through")
     return "\n".join(lines)
 
 

@@ -24,7 +24,7 @@ the finding, not something to configure away.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -60,6 +60,7 @@ class PlateError:
     rms_mm: float
     until_s: float      # drive time of the last sample counted (s)
     complete: bool      # False: a drive stopped the stream (its demand left the setpoints) before the trace's end
+    error_mm: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)   # per trace sample k (setpoint k)
 
     def summary(self) -> dict:
         return {"peak": self.peak_mm, "rms": self.rms_mm, "until_s": self.until_s, "complete": self.complete}
@@ -84,7 +85,7 @@ def plate_following_error_mm(robot: rb.Robot, outcomes: list) -> PlateError | No
         return PlateError(float("nan"), float("nan"), 0.0, False)
     error = 1e3 * np.linalg.norm(rb.fk(robot, actual[:counted]) - rb.fk(robot, demand[:counted]), axis=1)
     return PlateError(float(error.max()), float(np.sqrt(np.mean(error ** 2))), float(times[counted - 1]),
-                      counted == n)
+                      counted == n, error)
 
 
 def sim_section(robot_file: str, start_joints: np.ndarray, node_ids) -> dict:

@@ -53,6 +53,7 @@ def test_the_pick_and_place_cycle_rigid_body_feedforward_against_per_axis_and_no
     assert cycle["dwell_s"] == pytest.approx([0.0352, 0.0352])
     assert cycle["duration_s"] == pytest.approx(runs[0].path.samples * 4e-4)
     assert len(runs[0].path.legs) == 6
+    assert [d["point"] for d in cycle["rigid_plate_error_at_dwells"]] == [0, 3]   # the pick and the place
 
 
 def test_a_run_the_drive_stops_is_measured_up_to_the_stop(tmp_path):
