@@ -11,6 +11,8 @@ from planner import AxisModel, Limits, PlannerInputError, State, plan
 from planner.deadbeat import resimulate, resimulated_check
 from planner.model_file import gravity_torque, load_model
 from planner.references.ruckig_reference import ruckig_worst_case
+from planner.references.varying_count import check_count
+from planner.varying_plan import VaryingAxis
 
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravity_axis.yaml")
 LIMITS = Limits.symmetric(u_max=2000.0, tau_max=10.0, w_max=30.0)
@@ -56,6 +58,24 @@ def test_the_gravity_example_ends_on_the_finish_under_the_continuous_dynamics(be
     assert abs(own[0]) <= 1e-9 and abs(own[1]) <= 1e-7 and abs(own[2]) <= 1e-7
     # no blanket margin: the plan uses the limits it was given, to the last percent
     assert np.max(np.abs(trajectory.tau)) >= 0.99 * LIMITS.tau_max
+
+
+@pytest.mark.parametrize("begin, end", [(0.0, 1.0), (1.0, 0.0)])
+def test_the_gravity_example_takes_at_most_one_sample_more_than_its_own_model_needs(begin, end):
+    """Issue 13 item 2: an independent sequential LP under the planner's own per-step model
+    (planner/references/varying_count.py) lands one sample more than the planner's count on the
+    finish within every limit (so it finds trajectories where they exist), while from the planner's
+    own controls squeezed onto two samples fewer it stays far off (measured: 3.8e-3 and 7.7e-3 of
+    the ranges; one fewer: 2.7e-4 and 5.5e-4). The blanket 0.99 margin cost a sample per move."""
+    model, _ = load_model(EXAMPLE)
+    start, finish = rest_state(begin, model), rest_state(end, model)
+    trajectory = plan(start, finish, LIMITS, model)
+    table = VaryingAxis(start, finish, LIMITS, model, 1e-10).table
+    x0, xf, u = start.as_array(), finish.as_array(), trajectory.u[:-1]
+    longer = check_count(x0, xf, u, trajectory.samples + 1, model.h, LIMITS.as_array(), table)
+    fewer = check_count(x0, xf, u, trajectory.samples - 2, model.h, LIMITS.as_array(), table)
+    assert longer.miss <= 1e-9
+    assert fewer.miss >= 1e-3
 
 
 def test_the_python_api_takes_functions_of_theta():
