@@ -69,7 +69,7 @@ def _prbs_lines(r: dict) -> list[str]:
         lines.append(f"{m['method'].upper():>4} {m['order']:<2} {poles:<48} {t['fit_percent']:>6.1f}  "
                      f"auto {'pass' if t['autocorr_pass_99'] else 'FAIL'}, cross {'pass' if t['crosscorr_pass_99'] else 'FAIL'}")
     chosen = next(m for m in r["models"] if (m["method"], m["order"]) == (r["chosen"]["method"], r["chosen"]["order"]))
-    lines += [f"chosen: {chosen['method'].upper()} order {chosen['order']} (lowest-order IV passing cross-correlation)",
+    lines += [f"chosen: {chosen['method'].upper()} order {chosen['order']} ({r['chosen']['because']})",
               *_continuous_lines(chosen["continuous"]), f"model file: {r['model_file']}"]
     return lines
 

@@ -27,15 +27,17 @@ def _save(figure, path: Path) -> Path:
 def correlation_figure(validations, which: str, path: str | Path, title: str) -> Path:
     """Autocorrelation ('autocorrelation') or residual/input cross-correlation ('cross_correlation')
     of every model, with its 95 % (dashed) and 99 % (dash-dotted) bounds in its colour (Figs. 4.4-4.7;
-    the cross-correlation bounds differ per model because they allow for the residual's colour)."""
+    the cross-correlation bounds differ per model and lag: they allow for the residual's colour and
+    the fit's own parameter error, ident/validation.py)."""
     figure, axes = plt.subplots(figsize=(8, 4.5))
     for colour, validation in zip(COLOURS, validations):
         test = getattr(validation, which)
         label = f"{validation.model.method.upper()} n = {validation.model.order}"
         axes.plot(test.lags, test.values, color=colour, label=label)
         for level, style in (("95", "--"), ("99", "-.")):
+            bound = np.broadcast_to(test.bounds[level], test.lags.shape)
             for sign in (1, -1):
-                axes.axhline(sign * test.bounds[level], color=colour, linestyle=style, linewidth=0.6)
+                axes.plot(test.lags, sign * bound, color=colour, linestyle=style, linewidth=0.6)
     axes.set_xlabel("lag (samples)")
     axes.set_ylabel("normalised correlation")
     axes.set_title(title)

@@ -16,8 +16,8 @@ torque at 0.1 ms from the stream's start; those are u and y (the current loop
 is identified from what the drive applied, not from what was asked).
 As in the thesis: LS of orders 1..4 and 30 on record 1, IV of orders 1..3
 with instruments from the order-30 model on record 2, every model validated
-on record 3; the chosen model is the lowest-order IV model whose
-cross-correlation test passes.
+on record 3; the chosen model (`current_loop_model`) is the lowest-order IV
+model with a continuous equivalent whose cross-correlation test passes.
 """
 from __future__ import annotations
 
@@ -27,16 +27,17 @@ from pathlib import Path
 import numpy as np
 
 from ident.arx import fit_ls
-from ident.errors import ExperimentConfigError, SingularRegressionError
+from ident.errors import BadDataError, ExperimentConfigError, SingularRegressionError
 from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
 from ident.iv import INSTRUMENT_ORDER, fit_iv
 from ident.prbs import prbs_bits
 from ident.recording import RecordingWriter, read_recording
 from ident.report import model_dict, validation_dict
 from ident.signals import aligned, checked_signals
-from ident.validation import select_order, validate
+from ident.validation import validate
 
 COMMAND_COLUMNS = ["t_s", "prbs", "tau_offset_nm", "theta_target_rad"]  # per bit, as streamed
+FIT_TOLERANCE = 0.5        # percentage points of fit within which the lower order is preferred
 TAIL_S = 0.02  # held without offset after the PRBS: the trace is full when the stream ends, also in real time
 
 
@@ -118,13 +119,32 @@ def fit_prbs(paths: list[Path], h: float, ls_orders=(1, 2, 3, 4, INSTRUMENT_ORDE
             # e.g. noise-free data of a second-order loop: order 3 has a cancelling pole-zero pair
             refused.append({"method": method, "order": order, "error": str(error)})
     validations = [validate(model, uv, yv) for model in models]
-    chosen = select_order([v for v in validations if v.model.method == "iv"], level="99")
     report = {"h": h, "records": [str(p) for p in paths], "output_lead_samples": lead, "models": [],
               "refused": refused}
     for validation in validations:
         entry = model_dict(validation.model, h)
         entry["tests"] = validation_dict(validation)
         report["models"].append(entry)
-    report["chosen"] = {"method": chosen.model.method, "order": chosen.model.order}
+    entry, why = current_loop_model(report["models"])
+    report["chosen"] = {"method": entry["method"], "order": entry["order"], "because": why}
+    chosen = next(v for v in validations if (v.model.method, v.model.order) == (entry["method"], entry["order"]))
     return report, validations, chosen
+
+
+def current_loop_model(models: list[dict]) -> tuple[dict, str]:
+    """The IV model (of fit_prbs' report) the current loop gets, and why: the lowest order whose
+    cross-correlation test passes at 99 % (thesis 4.5: a right model's residual need not be white
+    under coloured noise, but it must not depend on the input), else the lowest order within
+    FIT_TOLERANCE of the best fit (a higher order that fits no better is not more right); only
+    models with a continuous equivalent (the stream's torque lead needs G(s))."""
+    iv = [m for m in models if m["method"] == "iv" and "poles" in m["continuous"]]
+    if not iv:
+        raise BadDataError("no IV model of the current loop has a continuous equivalent; record longer or more")
+    passing = [m for m in iv if m["tests"]["crosscorr_pass_99"]]
+    if passing:
+        return min(passing, key=lambda m: m["order"]), "the lowest-order IV model passing the cross-correlation test"
+    best = max(m["tests"]["fit_percent"] for m in iv)
+    close = [m for m in iv if m["tests"]["fit_percent"] >= best - FIT_TOLERANCE]
+    return min(close, key=lambda m: m["order"]), (f"no IV model passed the cross-correlation test: the lowest-order "
+                                                  f"one within {FIT_TOLERANCE:g} % of the best fit")
 

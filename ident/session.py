@@ -32,7 +32,6 @@ import numpy as np
 import yaml
 
 from ident import figures
-from ident.errors import BadDataError
 from ident.experiment_axis import window
 from ident.experiments import oscillation_experiment, prbs_experiment
 from ident.friction import averaged_over, friction_grid
@@ -46,7 +45,6 @@ from ident.session_config import SessionSettings
 from ident.uncertainty import continuous_spread, inertia_per_period
 
 STEPS = ("prbs", "oscillation", "friction", "pendulum")
-FIT_TOLERANCE = 0.5        # percentage points of fit within which the lower order is preferred
 FRICTION_WINDOW_S = 0.02   # motion per friction-map bin, at least (12 correlation times of 100 Hz noise)
 
 
@@ -88,25 +86,11 @@ def run_axis_steps(axes: dict, settings: SessionSettings, state: SessionState, r
             state.taken.append((node, step))
 
 
-def current_loop_model(models: list[dict]) -> tuple[dict, str]:
-    """The IV model (of fit_prbs' report) the axis model gets, and why: the lowest order whose
-    cross-correlation test passes at 99 % (thesis 4.5), else the lowest order within FIT_TOLERANCE
-    of the best fit; only models with a continuous equivalent (the stream's lead needs G(s))."""
-    iv = [m for m in models if m["method"] == "iv" and "poles" in m["continuous"]]
-    if not iv:
-        raise BadDataError("no IV model of the current loop has a continuous equivalent; record longer or more")
-    passing = [m for m in iv if m["tests"]["crosscorr_pass_99"]]
-    if passing:
-        return min(passing, key=lambda m: m["order"]), "the lowest-order IV model passing the cross-correlation test"
-    best = max(m["tests"]["fit_percent"] for m in iv)
-    close = [m for m in iv if m["tests"]["fit_percent"] >= best - FIT_TOLERANCE]
-    return min(close, key=lambda m: m["order"]), (f"no IV model passed the cross-correlation test: the lowest-order "
-                                                  f"one within {FIT_TOLERANCE:g} % of the best fit")
-
-
 def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     report = prbs_experiment(axis, settings.prbs, out, model_path(out.parent, node))
-    entry, why = current_loop_model(report["models"])
+    entry = next(m for m in report["models"] if (m["method"], m["order"]) == (report["chosen"]["method"],
+                                                                               report["chosen"]["order"]))
+    why = report["chosen"]["because"]
     paths = [Path(p) for p in report["records"]]
     (u1, y1, _), (u2, y2, _) = io_of(paths[0]), io_of(paths[1])
     model = fit_iv(u1, y1, entry["order"], u2, y2)   # refitted for its covariance

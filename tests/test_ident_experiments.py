@@ -79,20 +79,21 @@ def model_entry(report, method, order):
     return next(m for m in report["models"] if m["method"] == method and m["order"] == order)
 
 
-def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path):
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path, seed):
     """Thesis 4.5: under coloured noise LS of order 2 is biased and flagged by the cross-correlation
-    test, IV is not. Seed 4 passes; with the PRBS streamed through the drive's position loop
-    (2a97956) seeds 3 and 5 put 16 and 5 lags of IV 2 outside the 99 % bound (seeds 4, 6, 7 pass):
-    IV's cross-correlation pass is borderline under this excitation, which issue 12 still has open."""
+    test, IV is not. Seeds 3 and 5 failed IV 2 (16 and 5 lags outside) while the test counted lags
+    against a binomial and left out the fit's own error (ident/validation.py); measured since, on
+    24 seeds of this plant: IV 2 passes 24, LS 2 fails 24 (chi-square 30..77 and 420..550, limit 77.4)."""
     plant = AxisPlant(holding_brake=False, **NOISY)
-    paths = record_prbs(PlantAxis(plant, seed=4), PrbsSettings(), tmp_path)
+    paths = record_prbs(PlantAxis(plant, seed=seed), PrbsSettings(), tmp_path)
     report, _, _ = fit_prbs(paths, 1e-4)
     truth = np.array([-plant.current_pole_2_rad_s, -plant.current_pole_1_rad_s])
     iv, ls = model_entry(report, "iv", 2), model_entry(report, "ls", 2)
     assert continuous_poles(iv) == pytest.approx(truth, rel=0.03)
     assert np.max(np.abs(continuous_poles(ls) / truth - 1)) > 0.10
     assert iv["tests"]["crosscorr_pass_99"] and not ls["tests"]["crosscorr_pass_99"]
-    assert report["chosen"] == {"method": "iv", "order": 2}
+    assert (report["chosen"]["method"], report["chosen"]["order"]) == ("iv", 2)
     data, sidecar = read_recording(paths[0])
     assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 20000
     assert np.ptp(data["theta_rad"]) < 0.05  # the drive's position loop held the arm near rest

@@ -3,12 +3,12 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from ident.arx import fit_ls, fit_ls_orders
+from ident.arx import ArxModel, fit_ls, fit_ls_orders
 from ident.d2c import c2d_zoh, d2c_zoh
 from ident.errors import BadDataError, NoContinuousModelError, SingularRegressionError
 from ident.iv import fit_iv
 from ident.prbs import prbs
-from ident.validation import select_order, step_response, validate
+from ident.validation import step_response, validate
 
 H = 1e-4  # s, the thesis' trace rate
 # Eq. 4.11: G(s) = 2752 (s + 763.2) / ((s + 284.3)(s + 7383))
@@ -83,13 +83,22 @@ def test_white_noise_ls_is_unbiased_with_a_covariance_that_covers_its_error():
     assert validate(model, u, y).tests()["autocorr_pass_95"]
 
 
-def test_order_selection_takes_the_lowest_order_that_the_cross_correlation_accepts():
+def test_the_cross_correlation_test_rejects_an_order_too_low_and_keeps_its_level_for_the_true_loop():
+    """The joint test (ident/validation.py) on the true Eq. 4.11 loop, 100 records of AR(1) noise:
+    a right model is rejected about 1 time in 100 at 99 % (the count of lags outside against a
+    binomial rejected ~7 in 100: the lags of a slow input are not independent)."""
     (u1, y1), (u3, y3) = current_loop_record(11), current_loop_record(333)
     validations = [validate(model, u3, y3) for model in fit_ls_orders(u1, y1, 3)]
     assert not validations[0].cross_correlation.passed["99"]  # first order cannot fit a two-pole loop
-    chosen = select_order(validations, level="99")
-    assert chosen.model.order > 1
     assert validations[1].fit_percent > validations[0].fit_percent
+    num_z, den_z = c2d_zoh(NUM_411, DEN_411, H)
+    true = ArxModel(2, np.concatenate((-den_z[1:], num_z[1:])), np.zeros((4, 4)), 0.0, "true")
+    rng = np.random.default_rng(1)
+    rejected = 0
+    for _ in range(100):
+        noise = signal.lfilter([1.0], [1.0, -0.95], rng.standard_normal(len(u3))) * 0.015
+        rejected += not validate(true, u3, signal.lfilter(num_z, den_z, u3) + noise).cross_correlation.passed["99"]
+    assert rejected <= 4
 
 
 def test_step_response_of_the_fitted_loop_settles_at_its_dc_gain():

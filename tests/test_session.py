@@ -14,6 +14,7 @@ import yaml
 from axisrig.cli import main
 from drives.config import load_config
 from ident import session
+from ident.prbs_session import current_loop_model
 from ident.recording import read_recording
 from sim_bus import AxisPlant, rig_config
 
@@ -157,10 +158,10 @@ def test_the_current_loop_is_the_simplest_iv_model_the_tests_accept():
         return {"method": "iv", "order": order, "tests": {"crosscorr_pass_99": passed, "fit_percent": fit},
                 "continuous": {"poles": [-1.0] * order} if continuous else {"error": "no d2c"}}
 
-    chosen, why = session.current_loop_model([model(1, False, 83.0), model(2, True, 95.5), model(3, True, 95.6)])
+    chosen, why = current_loop_model([model(1, False, 83.0), model(2, True, 95.5), model(3, True, 95.6)])
     assert chosen["order"] == 2 and "passing" in why
-    chosen, why = session.current_loop_model([model(1, False, 80.0), model(2, False, 97.37),
-                                              model(3, False, 97.38, continuous=False)])
+    chosen, why = current_loop_model([model(1, False, 80.0), model(2, False, 97.37),
+                                      model(3, False, 97.38, continuous=False)])
     assert chosen["order"] == 2 and "within" in why
 
 
