@@ -33,12 +33,18 @@ def _stream(tmp_path, waypoints, kinds):
     return runs
 
 
-def test_the_pick_and_place_cycle_rigid_body_feedforward_against_per_axis_and_none(tmp_path):
+@pytest.fixture(scope="module")
+def cycle_runs(tmp_path_factory):
+    """The pick-and-place cycle, planned once, streamed with the rigid-body, constant-inertia and no feedforward."""
+    return _stream(tmp_path_factory.mktemp("cycle"), DEFAULT_CYCLE, ("rigid", "constant", "none"))
+
+
+def test_the_pick_and_place_cycle_rigid_body_feedforward_against_per_axis_and_none(cycle_runs):
     """Must-show 3: the rigid-body feedforward's peak plate error at most half the constant-inertia one's and a
     tenth of the one without; every run without an underrun, the bus at most 80 % loaded; the rigid-body run on
     target. Measured: 2.9 mm against >= 35 mm and >= 61 mm (those two stopped by the drive's following-error
     window 0x6065, so measured up to the stop, a lower bound), 78.8 % bus load, 736 samples (294.4 ms)."""
-    runs = _stream(tmp_path, DEFAULT_CYCLE, ("rigid", "constant", "none"))
+    runs = cycle_runs
     report = comparison(runs)
     checks = report["checks"]
     assert checks["peak_rigid_vs_constant"]["ratio"] <= 0.5
@@ -56,10 +62,11 @@ def test_the_pick_and_place_cycle_rigid_body_feedforward_against_per_axis_and_no
     assert [d["point"] for d in cycle["rigid_plate_error_at_dwells"]] == [0, 3]   # the pick and the place
 
 
-def test_a_run_the_drive_stops_is_measured_up_to_the_stop(tmp_path):
+def test_a_run_the_drive_stops_is_measured_up_to_the_stop(cycle_runs):
     """Without feedforward at these limits the drive's following-error window stops the cycle; the plate error
     is the one while its demand was the stream's (after the stop it is the quick stop's), flagged incomplete."""
-    none, = _stream(tmp_path, DEFAULT_CYCLE, ("none",))
+    none = cycle_runs[2]
+    assert none.kind == "none"
     assert "following error" in none.result.stopped_by
     plate = none.plate
     assert not plate.complete
