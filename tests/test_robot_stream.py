@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import re
 
 import numpy as np
@@ -135,3 +136,17 @@ def test_bad_from_to_of_a_robot_stream_is_one_line_and_exit_2(tmp_path, capsys, 
     code, out, err = run(capsys, "stream", "--sim", "--robot", *argv, "--out", str(tmp_path / "out"))
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert re.search(message, err), err
+
+
+def test_stream_robot_from_to_reports_the_plate_error_in_json(tmp_path, capsys):
+    """`axisrig stream --sim --robot --from --to --json` (issue 11 item 5): one SYNC-aligned stream of the four
+    axes, the plate's following error peak and rms (mm) over the whole move, on target, exit 0."""
+    code, out, err = run(capsys, "stream", "--sim", "--config", str(DEFAULT_RIG), "--robot", "--from", "0,-0.8,0",
+                         "--to", "0.1,-0.78,0.05", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    summary = json.loads(out)
+    plate = summary["plate_following_error_mm"]
+    assert plate["complete"] and 0.0 < plate["rms"] <= plate["peak"] < 5.0
+    assert summary["on_target"] and summary["underruns"] == 0 and summary["feedforward"] == "rigid"
+    assert summary["plan"]["synchronized"] and len(summary["peak_torque_nm"]) == 4
+    assert (tmp_path / "out" / "result.json").exists()
