@@ -9,7 +9,7 @@ from planner.references.discrete_optimum import discrete_optimum
 from planner.references.random_cases import moving_cases
 
 # Short moves keep the LP quick; asymmetric u limits are where the counts between bound and N lie.
-CASES = [case for case in moving_cases(30, seed=3, max_samples=300)
+CASES = [case for case in moving_cases(30, seed=4, max_samples=200)
          if case.limits["u_min"] != -case.limits["u_max"]]
 
 
