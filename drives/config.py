@@ -114,7 +114,7 @@ class RigConfig:
     monitor_every_syncs: int = 50
     heartbeat_period_s: float = 0.1
     host_node_id: int = 127
-    # setpoints kept ahead in each drive (capacity 256): 150 = 60 ms rides out the host's stalls
+    # setpoints kept ahead in each drive (capacity 1024): 150 = 60 ms rides out a real-time host's stalls
     # (bench/stream_realtime.py needed up to 112) and leaves room for a report period (40 ms = 100)
     buffer_target_setpoints: int = 150
     # 0x2200:6: empty-buffer cycles (and SYNC periods without SYNC) a drive tolerates before

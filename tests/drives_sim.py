@@ -23,10 +23,12 @@ def unique_channel(name: str) -> str:
 
 
 @contextlib.contextmanager
-def sim_and_rig(name: str, node_ids=(1, 2, 3, 4), sim_config=None, config=None):
-    """(SimRig, Rig) on a fresh channel; the rig's config defaults to the IRB 340 rig, the sim to its ideal profile."""
+def sim_and_rig(name: str, node_ids=(1, 2, 3, 4), sim_config=None, config=None, **config_fields):
+    """(SimRig, Rig) on a fresh channel; the rig's config defaults to the IRB 340 rig (with `config_fields`
+    replaced), the sim to its ideal profile."""
     channel = unique_channel(name)
-    config = config or dataclasses.replace(default_config(node_ids=node_ids, channel=channel), timeouts=SIM_TIMEOUTS)
+    config = config or dataclasses.replace(default_config(node_ids=node_ids, channel=channel), timeouts=SIM_TIMEOUTS,
+                                           **config_fields)
     # the drive tests run on the nominal physics (sim_bus' ideal profile) unless they ask otherwise
     sim_config = {"profile": "ideal", **(sim_config or {})}
     with SimRig(channel=channel, node_ids=list(node_ids), config=sim_config, lockstep=True) as sim:

@@ -144,6 +144,22 @@ def test_a_sync_stall_within_the_allowed_cycles_rides_on_the_buffers(tmp_path):
     assert max(levels[:2]) - min(levels) >= 20                         # the recording shows the dip
 
 
+def test_a_stall_of_160_ms_rides_on_the_depth_a_shared_machine_needs(tmp_path):
+    """PROTOCOL.md, buffer depth: 800 setpoints (320 ms) and 0x2200:6 = 255 SYNC periods (204 ms), for a
+    host that stalls up to ~140 ms. 200 SYNC periods without SYNC (160 ms, four times the default's 50)
+    cost the drives 400 setpoints of their buffers and nothing else: no underrun, on target."""
+    with sim_and_rig("deep", sim_config={"faults": [{"kind": "sync_stall", "at_s": 0.1, "syncs": 200}]},
+                     buffer_target_setpoints=800, missed_cycles_allowed=255) as (_, rig):
+        moves = {n: plan(State(0.0), State(0.9), rig.config.axis(n).planner_limits, rig.config.axis(n).model)
+                 for n in rig.config.node_ids}
+        result = rig.stream(moves, StreamOptions(record_dir=tmp_path, **QUIET))
+    assert_healed_on_target(result)
+    assert result.underruns == 0 and result.buffer_target_setpoints == 800
+    with open(tmp_path / "monitor.csv") as f:
+        levels = [int(row["buffer_level"]) for row in csv.DictReader(f) if row["node"] == "1"]
+    assert max(levels[:2]) - min(levels) >= 400                        # the recording shows the dip
+
+
 def test_a_stall_longer_than_the_buffer_misses_cycles_and_never_passes_even_on_target(tmp_path):
     """The same 10 SYNC periods on a buffer of 8 setpoints: 20 cycles due, 8 buffered, so the
     drive finds it empty for the rest (underruns, fewer than the 50 that fault it) and holds.
