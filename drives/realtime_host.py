@@ -15,11 +15,23 @@ loaded, all threads stopped), and pages that must be faulted in again. So, while
   disabled; afterwards it runs as before (the stream's few cycles are left to it).
 
 Each measure the OS refuses (no CAP_SYS_NICE or RLIMIT_RTPRIO, a memlock limit)
-is skipped with one warning and the present behaviour kept. What it cannot give:
-where the real-time threads of a core use 95 % of it (sched_rt_runtime_us; an
-in-process simulation is busy), the kernel stops them all for the rest of the
-second, up to 50 ms (README, "the stream's margin in real time"). `HostMeasures` says
+is skipped with one warning and the present behaviour kept. `HostMeasures` says
 what was granted, and how long the collector paused the host where it ran.
+
+What it cannot give, measured on this project's shared 2-core VM (bench/stream_margin.py,
+README "the stream's margin in real time"). No thread of a stream spins: a four-axis
+stream's host threads use 1-13 % of a core each, the in-process simulation 30 %
+(served: its simulation 43 %, its websocket bridge 32 %), so the kernel's limit on
+real-time threads (95 % of a core, sched_rt_runtime_us) is not what stalls it. The
+machine: a lone SCHED_FIFO thread in its own process waits up to ~30 ms runnable in
+this kernel's run queue, and once 100 ms were taken by the hypervisor (steal). The
+process: its SYNC thread has been up to 138 ms late (one such stall traced: 120 ms, 25
+of them runnable, 95 blocked, waiting for the GIL or the SYNC lock, no steal), while
+that lone thread woke within 24 ms beside it: every thread of a
+Python process takes the one interpreter lock, so any of them held up holds the SYNC
+up. A buffer deeper than the longest stall rides them out (PROTOCOL.md, buffer
+depth); a SYNC producer outside the interpreter (the interface's, or the kernel's
+cyclic sender, SocketCAN's broadcast manager) would remove the second.
 """
 from __future__ import annotations
 
