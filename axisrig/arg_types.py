@@ -38,6 +38,14 @@ def positive_seconds(text: str) -> float:
     return value
 
 
+def positive_number(text: str) -> float:
+    """A scale that must be finite and > 0 (a torque constant in Nm/A: 0 makes every torque 0)."""
+    value = _number(text)
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
+
+
 def _number(text: str) -> float:
     try:
         return float(text)

@@ -7,6 +7,8 @@ import json
 import os
 import sys
 
+from axisrig.arg_types import positive_number
+
 
 def _numbers(items: list[str]) -> list[float]:
     """--num 0.1915 -0.1770 or --num 0.1915,-0.1770."""
@@ -281,7 +283,7 @@ def register(subparsers) -> None:
                                            "IV estimate is made (default: --input)")
     fit.add_argument("--instrument-order", type=int, default=30, help="order of the LS instrument model")
     fit.add_argument("--validate", help="CSV u,y for the residual tests (default: the fit data)")
-    fit.add_argument("--torque-constant", type=float, default=1.0,
+    fit.add_argument("--torque-constant", type=positive_number, default=1.0,
                      help="scale of the continuous output, e.g. MOTOR_TORQ_CONST 0.4884 Nm/A for torque")
     fit.add_argument("--columns", default="u,y", help="input,output column names (a recording: tau_ref_nm,tau_nm)")
     fit.add_argument("--align", action="store_true",
@@ -293,7 +295,7 @@ def register(subparsers) -> None:
     d2c.add_argument("--num", nargs="+", required=True, help="numerator, descending powers of z")
     d2c.add_argument("--den", nargs="+", required=True, help="denominator, descending powers of z")
     d2c.add_argument("--h", type=float, required=True, help="sample time, s")
-    d2c.add_argument("--torque-constant", type=float, default=1.0, help="output scale (Nm/A)")
+    d2c.add_argument("--torque-constant", type=positive_number, default=1.0, help="output scale (Nm/A)")
     d2c.add_argument("--json", action="store_true")
     d2c.set_defaults(run=run_d2c)
 

@@ -136,3 +136,12 @@ def test_a_rig_file_that_is_not_yaml_is_one_line(capsys, tmp_path, argv):
     rig.write_text("axes: [{node_id: 1}\n")
     err = refused(capsys, *argv, "--config", rig)
     assert f"config = '{rig}': is not valid YAML (while parsing a flow sequence)" in err
+
+
+@pytest.mark.parametrize("command", [["d2c", "--num", "1", "--den", "1", "-0.5"],
+                                     ["fit", "--order", "2", "--input", "unused.csv"]], ids=lambda c: c[0])
+@pytest.mark.parametrize("constant", ["0", "-0.5", "nan"])
+def test_a_torque_constant_that_is_not_positive_is_refused(capsys, command, constant):
+    """--torque-constant 0 gave d2c a zero gain, scipy's warnings on stderr and exit 0."""
+    err = refused(capsys, "ident", *command, "--h", "1e-4", "--torque-constant", constant)
+    assert f"argument --torque-constant: '{constant}' must be a finite number > 0" in err
