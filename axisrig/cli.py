@@ -1,6 +1,7 @@
-"""The `axisrig` command: parses, calls one function per subcommand, prints.
+"""Servo drives on a CAN bus (CiA 402): identify the axes, plan time-optimal moves, stream them (--sim: simulated).
 
-Each subcommand lives in its own module of this package with a
+The `axisrig` command (its first docstring line above is `axisrig --help`'s): parses, calls one function
+per subcommand, prints. Each subcommand lives in its own module of this package with a
 `register(subparsers)` function that adds its parser and sets `run`.
 A user's mistake (any type of `axisrig.errors.user_error_types()`, or argparse's own complaint) is one
 line on stderr and exit code 2, never a traceback.
