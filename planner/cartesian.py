@@ -174,8 +174,8 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     for margin in TRUE_MODEL_MARGINS:
         # an axis of constant dynamics needs no correction, and no margin for it
         planned = [replace(a, limits=shrunk(a.limits, margin)) if a.model.varying else a for a in axes]
-        move = onto_true_model(robot, synchronise(planned, mode, along), planned, gear, h)
-        result = checked(robot, move, axes, (start, finish), gear, limits, time.perf_counter() - began)
+        move, parameters = onto_true_model(robot, synchronise(planned, mode, along), planned, gear, h)
+        result = checked(robot, move, parameters, axes, (start, finish), limits, time.perf_counter() - began)
         if result.feasible:
             break
     return result
@@ -232,16 +232,21 @@ def _true_parameters(robot: rb.Robot, trajectories: list[Trajectory], gear: np.n
     return q, gear / inertia, tau_ext
 
 
-def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h) -> SynchronisedMove:
-    """The move with every axis' controls corrected until its re-simulation under I_i(q_k), tau_ext,i(q_k) ends on
-    its finish (module docstring); each round evaluates the robot at the joints the last one visited."""
+def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h):
+    """(the move with every axis' controls corrected until its re-simulation under I_i(q_k), tau_ext,i(q_k) ends
+    on its finish, (q, k, c) of `_true_parameters` at its samples) (module docstring); each round evaluates the
+    robot at the joints the last one visited."""
     trajectories = move.trajectories
     for _ in range(TRUE_MODEL_ROUNDS):
-        _, k, c = _true_parameters(robot, trajectories, gear)
+        parameters = _true_parameters(robot, trajectories, gear)
+        _, k, c = parameters
         if _true_end_error(trajectories, axes, k, c, h) <= TRUE_MODEL_TOLERANCE:
             break
         trajectories = [_corrected(t, a, h, k[:, i], c[:, i]) for i, (t, a) in enumerate(zip(trajectories, axes))]
-    return SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked)
+        parameters = None
+    if parameters is None:      # the rounds ran out: the parameters where the last correction went
+        parameters = _true_parameters(robot, trajectories, gear)
+    return SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked), parameters
 
 
 def _corrected(trajectory: Trajectory, axis: AxisMove, h: float, k, c) -> Trajectory:
@@ -261,12 +266,15 @@ def correct_with(x0, u, finish, h, k, c):
     """
     n = u.shape[0]
     sens = np.empty((3, n))
-    phi = np.eye(3)
+    phi = np.eye(3)     # the end's sensitivity to the state after step i, built backward (scalars: no small arrays)
     for i in range(n - 1, -1, -1):
-        step_b = np.array([k[i] * h ** 3 / 6.0, k[i] * h * h / 2.0, h])
-        sens[:, i] = phi @ step_b
-        step_a = np.array([[1.0, h, k[i] * h * h / 2.0], [0.0, 1.0, k[i] * h], [0.0, 0.0, 1.0]])
-        phi = phi @ step_a
+        b0, b1 = k[i] * h * h * h / 6.0, k[i] * h * h / 2.0
+        for r in range(3):
+            p0, p1, p2 = phi[r, 0], phi[r, 1], phi[r, 2]
+            sens[r, i] = p0 * b0 + p1 * b1 + p2 * h
+            # phi @ [[1, h, k h^2/2], [0, 1, k h], [0, 0, 1]]
+            phi[r, 1] = p0 * h + p1
+            phi[r, 2] = p0 * b1 + p1 * k[i] * h + p2
     err = finish - simulate_with(x0, u, h, k, c)[n]
     return u + sens.T @ np.linalg.solve(sens @ sens.T, err)
 
@@ -288,10 +296,12 @@ def _true_end_error(trajectories, axes, k, c, h) -> float:
                for i, (t, a) in enumerate(zip(trajectories, axes)))
 
 
-def checked(robot, move: SynchronisedMove, axes, poses, gear, limits, plan_time) -> CartesianMove:
-    """The move's checks on the robot: true-model re-simulation, workspace, deviation, ranges."""
+def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan_time) -> CartesianMove:
+    """The move's checks on the robot: true-model re-simulation, workspace, deviation, ranges.
+
+    parameters: (q, k, c) of `_true_parameters` at the move's samples."""
     h = move.trajectories[0].h
-    q, k, c = _true_parameters(robot, move.trajectories, gear)
+    q, k, c = parameters
     ends, violation = [], 0.0
     for i, (t, a) in enumerate(zip(move.trajectories, axes)):
         x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])

@@ -32,10 +32,14 @@ NUMERIC_RANGE = (1e-12, 1e12)
 # The longest sample time (s) taken: drives sample in fractions of a millisecond.
 MAX_H_S = 1.0
 
-# Points of the table a position-dependent I or tau_ext is sampled onto. Linear
-# interpolation error is about (span/points)^2 f''/8: 1e-10 relative for 1 rad (a kink of a table
-# model is smeared over one interval: 2e-5 rad for 1.3 rad).
-TABLE_POINTS = 65537
+# Points of the table a position-dependent I or tau_ext is sampled onto: TABLE_STEP_RAD apart, and
+# from TABLE_POINTS_MIN to TABLE_POINTS_MAX of them. Linear interpolation error is about step^2 f''/8:
+# 1e-10 relative at 2e-5 rad (a kink of a table model is smeared over one interval). A short move is
+# tabled with no coarser step, and at least TABLE_POINTS_MIN points across it; building 65537 points
+# took half a varying plan's time.
+TABLE_STEP_RAD = 2e-5
+TABLE_POINTS_MIN = 4097
+TABLE_POINTS_MAX = 65537
 
 
 @dataclass(frozen=True)
@@ -112,7 +116,8 @@ class AxisModel:
         if not self.varying:
             k, c = self.k_and_c(0.0)
             return 0.0, 1.0, np.array([k]), np.array([c])
-        grid = np.linspace(theta_low, theta_high, TABLE_POINTS)
+        points = int(min(TABLE_POINTS_MAX, max(TABLE_POINTS_MIN, (theta_high - theta_low) / TABLE_STEP_RAD + 1)))
+        grid = np.linspace(theta_low, theta_high, points)
         inertia = _on_grid(self.inertia, grid)
         return float(grid[0]), float(grid[1] - grid[0]), self.gear / inertia, _on_grid(self.tau_ext, grid)
 
