@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from axisrig.arg_types import seconds
+from axisrig.errors import UserError
 from axisrig.out_folder import out_folder
 from drives.errors import TrajectoryError
 from planner.trajectory import write_whole
@@ -74,6 +75,8 @@ def _angle_or_text(text: str):
 def _targets(args, config) -> dict[int, float | str]:
     """{node: target angle} or {node: csv path}, checked against the config before the bus is touched."""
     axes = args.axis or [config.node_ids[0]]
+    if len(set(axes)) != len(axes):
+        raise TrajectoryError("--axis", axes, "each axis once (one --to each)")
     if args.buffer is not None and args.buffer < MIN_BUFFER_SETPOINTS:
         raise TrajectoryError("--buffer", args.buffer, f"must be >= {MIN_BUFFER_SETPOINTS} setpoints (two frames)")
     if args.trajectory:
@@ -156,7 +159,12 @@ class _ProgressBar:
 
 @bus_errors
 def run(args) -> int:
-    if args.robot is not None or args.waypoints or args.from_pose:
+    if args.from_pose and args.robot is None:
+        # without --robot, --to is an axis' angle: as plan says it
+        raise UserError(f"--from = {args.from_pose}: is the plate's start and needs --robot")
+    if args.plot and Path(args.plot).is_dir():   # found after the move otherwise
+        raise UserError(f"--plot = {args.plot}: is a folder; give the PNG file's name")
+    if args.robot is not None or args.waypoints:
         return _run_robot(args)
     config = rig_config(args)
     new_targets = _new_targets(args, config)

@@ -145,3 +145,16 @@ def test_a_torque_constant_that_is_not_positive_is_refused(capsys, command, cons
     """--torque-constant 0 gave d2c a zero gain, scipy's warnings on stderr and exit 0."""
     err = refused(capsys, "ident", *command, "--h", "1e-4", "--torque-constant", constant)
     assert f"argument --torque-constant: '{constant}' must be a finite number > 0" in err
+
+
+def test_stream_refuses_a_repeated_axis_from_without_robot_and_a_plot_folder_before_the_rig_runs(capsys, tmp_path):
+    """A repeated --axis was streamed once (exit 0); --from without --robot blamed --to; --plot onto a
+    folder was found after the move had run (exit 2 with the recordings written)."""
+    base = ["stream", "--sim", "--out", tmp_path / "out"]
+    assert "--axis = [1, 1]: each axis once" in refused(capsys, *base, "--axis", "1", "--axis", "1", "--to", "0.05",
+                                                        "--to", "0.05")
+    assert "--from = 0,-0.7,0: is the plate's start and needs --robot" in refused(
+        capsys, *base, "--from", "0,-0.7,0", "--to", "0.05")
+    assert f"--plot = {tmp_path}: is a folder" in refused(capsys, *base, "--axis", "1", "--to", "0.05",
+                                                          "--plot", tmp_path)
+    assert not (tmp_path / "out").exists()
