@@ -9,8 +9,9 @@ count), and why its result is right:
    them) nearest the finish on either side are interpolated, as lock to first
    does for constant dynamics. Under varying dynamics that end is off the
    finish by what the held parameters miss; a least-norm change spread over
-   the controls, weighed off those on a limit (`varying.correct_end_within`,
-   Gauss-Newton in the model itself), puts it on the finish to rounding.
+   the controls that keeps the limits the trajectory rides
+   (`varying.correct_end_within`, Gauss-Newton in the model itself) puts it
+   on the finish to rounding.
    Making each patch exact first (Newton on its window's ramps with its
    backward path recomputed) cost 0.1-0.7 ms a patch and failed on most
    (its ramps left the u limits): on the 32 cases of `axisrig bench plan`'s
@@ -31,9 +32,9 @@ count), and why its result is right:
    parameters can misjudge it by a sample either way, so one count below is
    tried too), upward until a count lands (at most EXTRA_SAMPLES more).
 
-The search of each margin is kept and grown, so that planning the same axis
-for another count (a synchroniser's common count, `VaryingAxis.at_count`)
-starts from the paths already computed.
+The search of the limits as given is kept and grown, so that planning the
+same axis for another count (a synchroniser's common count,
+`VaryingAxis.at_count`) starts from the paths already computed.
 """
 from __future__ import annotations
 
