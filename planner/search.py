@@ -64,8 +64,11 @@ ruckig's bound lay 0 or 1 below N on 311 of 313 seeded cases (seed 11, random
 and moving-state; DESIGN.md, "A lower bound on the sample count"): one or two
 scans. Where the weaker of asymmetric jerk limits decides, ruckig (one
 symmetric jerk limit) is loose by up to ~200 counts; the monotone jumps and
-the two conditions above leave a few scans of those (measured in
-`axisrig bench plan`'s moving group), not one per count.
+the two conditions above leave a few scans of those, not one per count
+(measured, bench seed 11: moving-11-117, N 277 against ruckig's 71, two
+scans instead of 206; moving-11-113, N 1342 against 1282, seven instead of
+61). The same N as the LP discrete optimum on all 1061 cases of that seed up
+to 600 samples (600 random, 457 moving-state, the thesis' four).
 
 Time reversal. Run backward in time and mirrored, an axis with constant
 dynamics, no external torque and symmetric torque limits obeys the same
