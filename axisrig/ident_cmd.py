@@ -8,6 +8,7 @@ import os
 import sys
 
 from axisrig.arg_types import positive_number
+from axisrig.drives_cmd import bus_errors, with_in_process_timeouts
 
 
 def _numbers(items: list[str]) -> list[float]:
@@ -183,7 +184,8 @@ def _experiment_axis(args):
             from sim_bus import SimRig
 
             channel = f"axisrig-ident-{os.getpid()}"
-            config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel))
+            config = with_in_process_timeouts(dataclasses.replace(
+                config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel)))
             stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=args.config))
         rig = stack.enter_context(Rig.open(config))
         yield DriveAxis(rig, args.axis)
@@ -208,6 +210,7 @@ def _run_experiment(args, experiment, settings, lines) -> int:
     return 0
 
 
+@bus_errors
 def run_prbs(args) -> int:
     from ident.experiments import prbs_experiment
     from ident.prbs_session import PrbsSettings
@@ -217,6 +220,7 @@ def run_prbs(args) -> int:
     return _run_experiment(args, prbs_experiment, settings, _prbs_lines)
 
 
+@bus_errors
 def run_oscillation(args) -> int:
     from ident.experiments import oscillation_experiment
     from ident.oscillation_session import OscillationSettings
@@ -226,6 +230,7 @@ def run_oscillation(args) -> int:
     return _run_experiment(args, oscillation_experiment, settings, _oscillation_lines)
 
 
+@bus_errors
 def run_friction(args) -> int:
     from ident.experiments import friction_experiment
     from ident.friction_session import FrictionSettings
@@ -235,6 +240,7 @@ def run_friction(args) -> int:
     return _run_experiment(args, friction_experiment, settings, _friction_lines)
 
 
+@bus_errors
 def _run_free_swing(args) -> int:
     from pathlib import Path
 

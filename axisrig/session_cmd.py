@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from axisrig.drives_cmd import bus_errors, rig_config
+from axisrig.drives_cmd import bus_errors, rig_config, with_in_process_timeouts
 from axisrig.out_folder import out_folder
 
 
@@ -64,7 +64,8 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
 
 @contextlib.contextmanager
 def _open(args, config, rig_data):
-    """(rig, the config it was opened with): the bus of --config, or an in-process simulated rig (--sim)."""
+    """(rig, the config it was opened with): the bus of --config, or an in-process simulated rig (--sim,
+    whose waits are at least IN_PROCESS_SIM_TIMEOUTS: its drives share the host's cores)."""
     from drives.rig import Rig
 
     with contextlib.ExitStack() as stack:
@@ -72,7 +73,8 @@ def _open(args, config, rig_data):
             from sim_bus import SimRig
 
             channel = f"axisrig-session-{os.getpid()}"
-            config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel))
+            config = with_in_process_timeouts(dataclasses.replace(
+                config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel)))
             sim = {"sim": rig_data["sim"]} if rig_data.get("sim") else None
             stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=sim))
         yield stack.enter_context(Rig.open(config)), config
