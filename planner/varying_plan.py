@@ -30,7 +30,9 @@ count), and why its result is right:
    Where no pair brackets the finish the count is blocked.
 4. The least count: from the search's first intersection (its held
    parameters can misjudge it by a sample either way, so one count below is
-   tried too), upward until a count lands (at most EXTRA_SAMPLES more).
+   tried too, once and with the patches of the finish's side only: where it
+   was blocked, the other side's paths cost 2.5 times the landing count's
+   plan), upward until a count lands (at most EXTRA_SAMPLES more).
 
 The search of the limits as given is kept and grown, so that planning the
 same axis for another count (a synchroniser's common count,
@@ -102,9 +104,9 @@ class VaryingAxis:
         self.search = None
         return planned()
 
-    def _at_count(self, n: int):
+    def _at_count(self, n: int, attempts: int = ATTEMPTS, every_side: bool = True):
         planned = self.limits
-        for attempt in range(ATTEMPTS):
+        for attempt in range(attempts):
             problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
             if attempt == 0:
                 search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
@@ -112,7 +114,7 @@ class VaryingAxis:
             else:
                 search = sized(new_search(n + MIN_LENGTH), n, problem)
             status, rows, patch_index = rows_at_count(search, n, problem, at_rest(self.finish, problem),
-                                                      self.limits, self.tolerance)
+                                                      self.limits, self.tolerance, every_side)
             if status == LANDED:
                 return rows, patch_index
             if status == BLOCKED:
@@ -130,7 +132,11 @@ class VaryingAxis:
         first, self.search = first_intersection(problem, at_rest(self.finish, problem), 0)
         if first < 0:
             return None
-        for n in range(max(2, first - 1), first + EXTRA_SAMPLES + 1):
+        if first > 2:
+            found = self._at_count(first - 1, attempts=1, every_side=False)
+            if found is not None:
+                return found
+        for n in range(first, first + EXTRA_SAMPLES + 1):
             found = self._at_count(n)
             if found is not None:
                 return found
@@ -173,15 +179,15 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
 
 
 @njit(cache=True)
-def rows_at_count(search, n, problem, rest_finish, limits, tolerance):
+def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side):
     """(status, rows, patch index): the interpolated pair of n samples corrected onto the finish (module docstring).
 
     status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
-    OUTSIDE: they do not; BLOCKED: no pair brackets the finish.
+    OUTSIDE: they do not; BLOCKED: no pair brackets the finish (every_side False: none of the finish's side).
     """
     x0, finish, h = problem.x0, problem.finish, problem.h
     theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
-    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish)
+    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side)
     if not found:
         return BLOCKED, np.empty((7, 0)), -1
     u, patch_index = blend(above, below, u_above, u_below, finish[0])
@@ -193,11 +199,13 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance):
 
 
 @njit(cache=True)
-def nearest_pair(search, n, problem, rest_finish):
+def nearest_pair(search, n, problem, rest_finish, every_side):
     """(found, u_above, u_below, row_above, row_below): the nearest candidates of n samples above and
-    below the finish (`lock_to_first.closest_pair`), the finish's side first, then both sides."""
-    for every_side in (False, True):
-        rows = candidates(search, n, problem, rest_finish, False, every_side)
+    below the finish (`lock_to_first.closest_pair`), the finish's side first, then (every_side) both sides."""
+    for both in (False, True):
+        if both and not every_side:
+            break
+        rows = candidates(search, n, problem, rest_finish, False, both)
         above, below = closest_pair(rows, problem.finish[0])
         if above >= 0:
             return (True, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
