@@ -28,7 +28,8 @@ def register(subparsers) -> None:
     scan.set_defaults(run=run_scan)
     get = commands.add_parser("get", help="read a parameter (NAME 'list' lists them all)")
     get.add_argument("node", type=int, help="node id")
-    get.add_argument("name", help="parameter name as in the EDS (any case), a record (all its sub-objects), record.sub, or 0xIIII[:S]")
+    get.add_argument("name", help="parameter name as in the EDS (any case), a record (all its sub-objects), "
+                                  "record.sub, or 0xIIII[:S]")
     add_rig_arguments(get)
     get.set_defaults(run=run_get)
     put = commands.add_parser("set", help="write a parameter, checked against its range first")

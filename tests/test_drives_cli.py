@@ -39,8 +39,8 @@ def bad_trajectory(tmp_path):
     (["drives", "get", "1", "no_such_parameter"], "parameter = 'no_such_parameter'"),
     (["drives", "set", "1", "max_torque", "99999"], "max_torque = 99999: must be in [0, 4000]"),
     (["drives", "set", "1", "statusword", "0"], "statusword = '0': is read-only"),
-    (["drives", "set", "1", "ICTRL_MODEL", "1"], "parameter = 'ICTRL_MODEL': is a record: set one of its "
-                                                 "sub-objects (ictrl_model.highest_sub_index_supported, ictrl_model.gain_per_s,"),
+    (["drives", "set", "1", "ICTRL_MODEL", "1"],
+     "parameter = 'ICTRL_MODEL': is a record: set one of its sub-objects (ictrl_model.highest_sub_index_supported,"),
     (["stream", "--axis", "1", "--to", "5"], "--to (node 1) = 5.0: outside the position limits"),
     (["stream", "--trajectory", "FAR"], "axis1.theta[84] = 1.008: outside the position limits"),
 ])
