@@ -7,6 +7,7 @@ columns, at least `theta_rad` and `tau_Nm`; `t_s` if present must step by h.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,7 +36,9 @@ def read_trajectory_csv(path: str | Path) -> SampledTrajectory:
     try:
         with open(path) as f:
             header = [name.strip() for name in f.readline().split(",")]
-            rows = np.loadtxt(f, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():   # a file without rows is named below, not warned about on stderr
+                warnings.simplefilter("ignore", UserWarning)
+                rows = np.loadtxt(f, delimiter=",", ndmin=2)
     except OSError as error:
         raise TrajectoryError("--trajectory", str(path), f"cannot be read ({error.strerror})") from None
     except ValueError as error:

@@ -5,6 +5,7 @@ that are not UTF-8 text, result paths that are files, negative or NaN durations,
 unknown --batch keys.
 """
 import json
+import warnings
 
 import pytest
 
@@ -158,3 +159,13 @@ def test_stream_refuses_a_repeated_axis_from_without_robot_and_a_plot_folder_bef
     assert f"--plot = {tmp_path}: is a folder" in refused(capsys, *base, "--axis", "1", "--to", "0.05",
                                                           "--plot", tmp_path)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_trajectory_file_without_rows_is_one_line_without_numpys_warning(capsys, tmp_path):
+    """numpy's 'loadtxt: input contained no data' went to stderr (two lines) before the error."""
+    path = tmp_path / "move.csv"
+    path.write_text("t_s,theta_rad,tau_Nm\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)   # pytest would hold it back from stderr; the user sees it
+        err = refused(capsys, "stream", "--sim", "--trajectory", path)
+    assert err.strip() == "axisrig: move.csv rows = 0: need >= 2 rows of 3 columns"
