@@ -37,8 +37,9 @@ def correct_end_within(x0, u, finish, h, limits, theta0, dtheta, k_table, c_tabl
     between two such samples (and before the first) change by a sum of zero,
     which keeps every one of them; a plateau's own controls are left alone.
     The change then falls on the ramps and the window. Where that leaves the
-    end too little freedom, the controls on a limit weigh FREE_WEIGHT
-    instead and nothing else is kept.
+    end too little freedom, the controls on a limit (and those whose step
+    starts or ends on a torque limit) weigh FREE_WEIGHT instead and nothing
+    else is kept.
     """
     x = simulate(x0, u, h, theta0, dtheta, k_table, c_table)
     n = u.shape[0]
@@ -65,7 +66,7 @@ def correct_end_within(x0, u, finish, h, limits, theta0, dtheta, k_table, c_tabl
     if corrected.shape[0] == n:
         return corrected
     for i in range(n):
-        weights[i] = FREE_WEIGHT if weights[i] == 0.0 or groups[i] >= 0 and _on_torque(x, i, limits) else 1.0
+        weights[i] = FREE_WEIGHT if weights[i] == 0.0 or _on_torque(x, i, limits) else 1.0
     return weighted_correction(x0, u, weights, np.full(n, -1), finish, h, theta0, dtheta, k_table, c_table)
 
 

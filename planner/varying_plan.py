@@ -12,18 +12,19 @@ count), and why its result is right:
    the controls that keeps the limits the trajectory rides
    (`varying.correct_end_within`, Gauss-Newton in the model itself) puts it
    on the finish to rounding.
-   Making each patch exact first (Newton on its window's ramps with its
-   backward path recomputed) cost 0.1-0.7 ms a patch and failed on most
-   (its ramps left the u limits): on the 32 cases of `axisrig bench plan`'s
-   varying group it changed no sample count, and it is not done.
 2. The result is checked in the model: every limit (omega between samples
    too) within LIMIT_TOLERANCE of its size, and the finish met in all three
    states to the caller's tolerance. Nothing else is returned.
 3. Where it breaks a limit (the correction, or a braking prediction made with
    the parameters of one sample, can pass a limit the trajectory rides by a
-   little) the same count is planned again with that limit pair (u, tau or
-   omega) drawn in by twice its violation, up to ATTEMPTS plans per count: the
-   one retry mechanism of varying dynamics. A violation so large that it would
+   little) the same count is planned again, first from patches made exact
+   under the model (`refine_patch`: the backward path recomputed from the
+   patch's own end, the window's ramps corrected by Newton's method; 0.1-0.7
+   ms a patch, so only where the plain pair failed: a short move's few
+   controls pass the u limit when the correction must make up what the held
+   parameters missed, 19 samples where 17 land), then with the violated
+   limit pair (u, tau or omega) drawn in by twice its violation, up to
+   ATTEMPTS plans per count: the one retry mechanism of varying dynamics. A violation so large that it would
    draw a limit in below MIN_TIGHTENING of itself is the correction's, not a
    prediction's, and ends the retries of that count (drawing in diverges
    there: a short move across a steep table overshot u by 9 %, then 55 %).
@@ -47,7 +48,8 @@ from planner.errors import PlanningFailed
 from planner.model import AxisModel, Limits, State, require_finite, validate_dynamics
 from planner.lock_to_first import blend, candidates, closest_pair, held_controls, trivial_controls
 from planner.search import at_rest, first_intersection, new_search, problem_of, sized, MIN_LENGTH
-from planner.steps import sampled
+from planner.patches import BACKWARD_FRAMES
+from planner.steps import k_c_at, push_path, real_step, sampled
 from planner.varying import correct_end_within
 
 # Plans of one count at most: the limits as given, then drawn in where the last one broke them.
@@ -107,6 +109,7 @@ class VaryingAxis:
     def _at_count(self, n: int, attempts: int = ATTEMPTS, every_side: bool = True):
         planned = self.limits
         for attempt in range(attempts):
+            refine = attempt > 0
             problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
             if attempt == 0:
                 search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
@@ -114,14 +117,15 @@ class VaryingAxis:
             else:
                 search = sized(new_search(n + MIN_LENGTH), n, problem)
             status, rows, patch_index = rows_at_count(search, n, problem, at_rest(self.finish, problem),
-                                                      self.limits, self.tolerance, every_side)
+                                                      self.limits, self.tolerance, every_side, refine)
             if status == LANDED:
                 return rows, patch_index
             if status == BLOCKED:
                 return None
-            planned = tightened(planned, violations(rows, self.limits, self.h))
-            if planned is None:
-                return None
+            if refine:
+                planned = tightened(planned, violations(rows, self.limits, self.h))
+                if planned is None:
+                    return None
         return None
 
     def _least(self):
@@ -179,7 +183,7 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
 
 
 @njit(cache=True)
-def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side):
+def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine):
     """(status, rows, patch index): the interpolated pair of n samples corrected onto the finish (module docstring).
 
     status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
@@ -187,7 +191,7 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side
     """
     x0, finish, h = problem.x0, problem.finish, problem.h
     theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
-    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side)
+    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side, refine)
     if not found:
         return BLOCKED, np.empty((7, 0)), -1
     u, patch_index = blend(above, below, u_above, u_below, finish[0])
@@ -199,19 +203,101 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side
 
 
 @njit(cache=True)
-def nearest_pair(search, n, problem, rest_finish, every_side):
+def nearest_pair(search, n, problem, rest_finish, every_side, refine):
     """(found, u_above, u_below, row_above, row_below): the nearest candidates of n samples above and
-    below the finish (`lock_to_first.closest_pair`), the finish's side first, then (every_side) both sides."""
+    below the finish (`lock_to_first.closest_pair`), the finish's side first, then (every_side) both sides.
+    refine: the nearest pair of those made exact by `refine_patch` where two bracket the finish."""
     for both in (False, True):
         if both and not every_side:
             break
         rows = candidates(search, n, problem, rest_finish, False, both)
         above, below = closest_pair(rows, problem.finish[0])
+        if refine and above >= 0:
+            exact = np.empty_like(rows)
+            exact_u = np.empty((rows.shape[0], n))
+            count = 0
+            for i in range(rows.shape[0]):
+                ok, row, u = _refined(rows[i], n, search, problem)
+                if ok:
+                    exact[count] = row
+                    exact_u[count] = u
+                    count += 1
+            hi, lo = closest_pair(exact[:count], problem.finish[0])
+            if hi >= 0:
+                return True, exact_u[hi], exact_u[lo], exact[hi], exact[lo]
         if above >= 0:
             return (True, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
                     rows[above], rows[below])
     empty = np.empty(0)
     return False, empty, empty, empty, empty
+
+
+@njit(cache=True)
+def _refined(row, n, search, problem):
+    """(ok, row with its exact end position, n controls held at the finish after the row's count)."""
+    frame = BACKWARD_FRAMES[int(row[3])]
+    refined = row.copy()
+    ok, refined[1], u = refine_patch(int(row[0]), refined[1:], search.fwd, search.fwd_u, problem.finish, frame[0],
+                                     frame[2] > 0, problem.h, problem.limits, problem.theta0, problem.dtheta,
+                                     problem.k_table, problem.c_table)
+    controls = np.zeros(n)
+    controls[:u.shape[0]] = u
+    return ok, refined, controls
+
+
+@njit(cache=True)
+def refine_patch(n, patch, fwd, fwd_u, finish, m_back, landing, h, limits, theta0, dtheta, k_table, c_table):
+    """Controls (n,) of a patch made exact under varying dynamics, and where it ends.
+
+    The search held k and c at F_p over the window and took the backward path
+    from the finish as shift-invariant. Here the backward path is recomputed
+    from the patch's own end (v, omega_f, tau_f), the window is stepped with the
+    parameters of every sample and its a, b corrected by Newton's method (the
+    held-parameter sensitivities as Jacobian), until v settles. Returns
+    (ok, v, u); ok is False when a or b leave the u limits.
+    """
+    fi = int(patch[1])
+    p = int(patch[3])
+    q = int(patch[4])
+    j = n - p - q - 2
+    u_sync = patch[5]
+    a = patch[6]
+    b = patch[7]
+    value = patch[0]
+    end = finish.copy()
+    k0, c0 = k_c_at(fwd[fi, p, 0], theta0, dtheta, k_table, c_table)
+    for _ in range(8):
+        end[0] = value
+        back, back_u = push_path(end, j, m_back, -1.0, h, limits, theta0, dtheta, k_table, c_table, landing)
+        for _ in range(4):
+            theta = fwd[fi, p, 0]
+            omega = fwd[fi, p, 1]
+            tau = fwd[fi, p, 2]
+            for step in range(q + 2):
+                u = a if step == 0 else (b if step == q + 1 else u_sync)
+                theta, omega, tau = real_step(theta, omega, tau, u, h, theta0, dtheta, k_table, c_table)
+            total = (back[j, 2] - tau) / h
+            da = ((back[j, 1] - omega) - total * k0 * h * h / 2.0) / (k0 * h * (q + 1) * h)
+            a += da
+            b += total - da
+        moved = theta - back[j, 0]
+        value += moved
+        if abs(moved) <= 1e-14 * max(1.0, abs(value)):
+            break
+    slack = 1e-9 * (limits[1] - limits[0])
+    ok = (limits[0] - slack <= a <= limits[1] + slack and limits[0] - slack <= b <= limits[1] + slack
+          and abs(moved) <= 1e-9 * max(1.0, abs(value)))
+    u = np.empty(n)
+    for i in range(p):
+        u[i] = fwd_u[fi, i]
+    u[p] = a
+    for i in range(q):
+        u[p + 1 + i] = u_sync
+    u[p + q + 1] = b
+    for i in range(j):
+        u[p + q + 2 + i] = back_u[j - 1 - i]
+    return ok, value, u
+
 
 
 @njit(cache=True)
