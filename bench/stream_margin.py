@@ -144,7 +144,8 @@ def stream(rig: Path, sim: str, host: str, seconds: float, out: str) -> dict:
         argv += ["--axis", str(node), "--to", "0.5"]
     done = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT)
     if not done.stdout.strip():
-        raise SystemExit(f"axisrig stream failed: {done.stderr.strip()}")
+        # no result: it failed before streaming (say, the host's heartbeat lost while it set up): a row of its own
+        return {"failed": done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit {done.returncode}"}
     return json.loads(done.stdout)
 
 
@@ -167,6 +168,8 @@ def run_case(name: str, seconds: float, loss: float, depth: Depth, directory: Pa
 
 
 def line(name: str, r: dict) -> str:
+    if "failed" in r:
+        return f"{name:24s} did not stream ({r['failed']}); load {r['load_average']:.2f}"
     j, b, h, m, nan = r.get("jitter_ms", {}), r["buffer"], r.get("host", {}), r["machine"], float("nan")
     final = max(abs(e) for e in r["final_position_error_increments"].values())
     healed = r.get("healed_setpoints", "-")   # the frame-loss healing (issue 14 item 1), where it exists
