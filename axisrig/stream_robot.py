@@ -4,6 +4,10 @@ The synchronised move (`planner.waypoints.plan_request`) is planned within the
 drives' limits drawn in until every feedforward to be sent keeps them
 (`drives.robot_stream.planned_with_feedforward`), and the four axes stream it in
 one stream (one SYNC-aligned start) to a simulated robot standing at its start.
+Where the rig file gives an axis a model file, its identified friction map and
+current-loop lead go on top of the torque of every kind but none (drives.stream),
+and the plan is drawn in until that sum keeps the limits too. Without --config
+the robot streams on its own drives (DEFAULT_RIG), for the stream as for the bench.
 The bench streams the one plan with each feedforward in turn and holds the
 rigid-body one to issue 11's must-show 3: its peak plate error at most half the
 per-axis constant-inertia one's and a tenth of the one without feedforward, no
@@ -57,8 +61,10 @@ class RobotRun:
         error = ("no trace" if plate is None else
                  f"plate following error peak {plate.peak_mm:.3f} mm, rms {plate.rms_mm:.3f} mm"
                  + ("" if plate.complete else f" (up to the stop at {plate.until_s:.4f} s: a lower bound)"))
+        friction = sum("friction map" in line for line in self.result.models.values())
         return (f"{self.path.samples} samples ({self.path.samples * DRIVE_CYCLE_S * 1e3:.1f} ms), feedforward "
-                f"{self.kind}: {error}, underruns {self.result.underruns}, bus load {self.result.bus_load:.1f} %, "
+                f"{self.kind} (friction map of {friction} of {len(self.result.models)} axes' model files): "
+                f"{error}, underruns {self.result.underruns}, bus load {self.result.bus_load:.1f} %, "
                 f"{'on target' if self.result.summary()['on_target'] else 'NOT on target'}")
 
 
@@ -71,7 +77,8 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
     """
     import robot as rb
     from drives.rig import Rig
-    from drives.robot_stream import planned_with_feedforward, plate_following_error_mm, sim_section
+    from drives.feedforward import axis_feedforward
+    from drives.robot_stream import planned_with_feedforward, plate_following_error_mm, sim_section, torque_model
     from planner.waypoints import plan_request
     from sim_bus import SimRig
 
@@ -82,10 +89,12 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
     if len(nodes) != 4:
         raise TrajectoryError("config.axes", nodes, "--robot streams four axes: arms 1-3, then the rotational axis")
     robot = rb.load_robot(robot_file)
+    inertias = [config.axis(n).inertia for n in nodes]
+    # the rig file's model files: their friction map and current-loop lead go on top of every torque sent
+    extras = [axis_feedforward(config.axis(n)) for n in nodes]
     path, sent = planned_with_feedforward(
         lambda drawn_in: plan_request(robot_file, *request, drawn_in, DRIVE_CYCLE_S, None),
-        kinds, robot, [config.axis(n).planner_limits for n in nodes], [config.axis(n).inertia for n in nodes],
-        DRIVE_CYCLE_S)
+        kinds, robot, [config.axis(n).planner_limits for n in nodes], inertias, DRIVE_CYCLE_S, extras)
     out = out_folder()
     runs = []
     for kind in kinds:
@@ -96,14 +105,24 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
         with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
             with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:
                 result = rig.stream(dict(zip(nodes, trajectories)), options)
+                result.models = {n: torque_model(kind, robot_file, inertias[i], extras[i],
+                                                 rig.drive(n).current_loop_delay_s()) for i, n in enumerate(nodes)}
         runs.append(RobotRun(kind, path, result, plate_following_error_mm(robot, [result.axes[n] for n in nodes])))
     return runs, out
 
 
 def run_stream(args, config, out_folder) -> int:
-    """`axisrig stream --sim --robot`: one feedforward (--ff); exit 1 when a drive stopped it or it ended off target."""
+    """`axisrig stream --sim --robot`: one feedforward (--ff); exit 1 when a drive stopped it or it ended off target.
+
+    config is the rig file's (--config); without one the robot streams on its own drives (DEFAULT_RIG), as
+    `bench feedforward` does, not on the rig defaults: their limits (tau 0.5 Nm, u 100 Nm/s, w 2 rad/s) are the
+    thesis' single-axis test rig's, at which the arms' unfed Coulomb friction (0.06 Nm) is an eighth of the torque.
+    """
     if not args.sim:
         raise TrajectoryError("--robot", args.robot, "streams to the coupled simulated robot: add --sim")
+    if not args.config:
+        from drives.config import load_config
+        config = load_config(DEFAULT_RIG)
     (run,), out = stream_robot(config, args.robot or None,
                                (args.from_pose, args.to[0] if args.to else None, args.waypoints), (args.ff,),
                                out_folder, args.settle)

@@ -69,7 +69,9 @@ class PlateError:
 def plate_following_error_mm(robot: rb.Robot, outcomes: list) -> PlateError | None:
     """|fk(actual joints) - fk(demanded joints)| (mm) over the axes' traces (node order), up to a stop; None untraced.
 
-    Trace sample k (0.4 ms apart) holds the demand of setpoint k; after the last one the end is held.
+    Trace sample k (0.4 ms apart) holds the demand of setpoint k, or, sampled within the cycle, the drive's
+    interpolation towards it from setpoint k - 1; after the last one the end is held. A demand outside that
+    span is no longer the stream's.
     """
     if any(o.trace_time_s is None or "position_rad" not in o.trace for o in outcomes):
         return None
@@ -79,7 +81,10 @@ def plate_following_error_mm(robot: rb.Robot, outcomes: list) -> PlateError | No
     demand = np.column_stack([o.trace["position_demand_rad"][:n] for o in outcomes])
     commanded = np.column_stack([o.commanded.theta_rad[np.minimum(np.arange(n), o.commanded.cycles - 1)]
                                  for o in outcomes])
-    off = np.flatnonzero(np.any(np.abs(demand - commanded) > DEMAND_OFF_STREAM_RAD, axis=1))
+    previous = np.vstack((commanded[:1], commanded[:-1]))
+    low = np.minimum(previous, commanded) - DEMAND_OFF_STREAM_RAD
+    high = np.maximum(previous, commanded) + DEMAND_OFF_STREAM_RAD
+    off = np.flatnonzero(np.any((demand < low) | (demand > high), axis=1))
     counted = int(off[0]) if off.size else n
     if counted == 0:
         return PlateError(float("nan"), float("nan"), 0.0, False)
@@ -94,14 +99,33 @@ def sim_section(robot_file: str, start_joints: np.ndarray, node_ids) -> dict:
                     "axes": {node: {"initial_angle_rad": float(q)} for node, q in zip(node_ids, start_joints)}}}
 
 
+def torque_model(kind: str, robot_file: str, inertia_kg_m2: float, axis_feedforward, drive_lead_s: float) -> str:
+    """The stream report's line for one axis: where its torque feedforward came from (FEEDFORWARDS), and the
+    axis model file's friction map and current-loop lead that drives.stream adds on top (drives/feedforward.py)."""
+    if kind == "none":
+        return "no torque feedforward"
+    torque = {"rigid": f"rigid-body inverse dynamics of {robot_file}",
+              "axis": f"per-axis I(q) q'' / G + gravity of {robot_file}",
+              "constant": f"constant inertia {inertia_kg_m2:.4g} kg m^2"}[kind]
+    return f"{torque}; {axis_feedforward.describe(None, drive_lead_s)}"
+
+
 # The synchronised move is planned within the drives' torque and torque-rate limits drawn in by each of
 # these in turn, until the feedforward (which adds the coupling the per-axis plan leaves out) keeps them too.
 FEEDFORWARD_MARGINS = (0.0, 0.1, 0.2, 0.3, 0.45)
 
 
-def planned_with_feedforward(plan, kinds, robot: rb.Robot, limits: list, inertias_kg_m2: list[float], h: float):
+def planned_with_feedforward(plan, kinds, robot: rb.Robot, limits: list, inertias_kg_m2: list[float], h: float,
+                             axis_feedforwards: list | None = None):
     """(path, {kind: trajectories}): plan(limits) at the first margin whose rigid-body feedforward, and every kind
-    to be sent, keep every axis' tau and u limits (one plan for every kind, so that they compare like with like)."""
+    to be sent, keep every axis' tau and u limits (one plan for every kind, so that they compare like with like).
+
+    axis_feedforwards (drives.feedforward.AxisFeedforward per axis, from the rig file's model files): the
+    friction the stream adds to every torque it sends counts against the limits too.
+    """
+    from drives.feedforward import DRIVE_DEFAULTS, applied
+
+    extras = axis_feedforwards or [DRIVE_DEFAULTS] * len(limits)
     for margin in FEEDFORWARD_MARGINS:
         drawn_in = [replace(lim, u_max=lim.u_max * (1 - margin), u_min=lim.u_min * (1 - margin),
                             tau_max=lim.tau_max * (1 - margin), tau_min=lim.tau_min * (1 - margin)) for lim in limits]
@@ -109,9 +133,11 @@ def planned_with_feedforward(plan, kinds, robot: rb.Robot, limits: list, inertia
         planned = path.trajectories()
         # the margin is the rigid-body feedforward's whatever is sent, so that every kind streams one plan
         sent = {kind: with_feedforward(kind, robot, planned, inertias_kg_m2) for kind in ("rigid", *kinds)}
-        if all(lim.tau_min <= t.tau.min() and t.tau.max() <= lim.tau_max
-               and lim.u_min <= np.diff(t.tau).min() / h and np.diff(t.tau).max() / h <= lim.u_max
-               for trajectories in sent.values() for t, lim in zip(trajectories, limits)):
+        taus = [applied(extra, t).tau if kind != "none" else t.tau
+                for kind, trajectories in sent.items() for t, extra in zip(trajectories, extras)]
+        if all(lim.tau_min <= tau.min() and tau.max() <= lim.tau_max
+               and lim.u_min <= np.diff(tau).min() / h and np.diff(tau).max() / h <= lim.u_max
+               for tau, lim in zip(taus, limits * len(sent))):
             return path, {kind: sent[kind] for kind in kinds}
     raise TrajectoryError("--ff", ",".join(kinds), f"leaves the drives' torque limits even with the plan's limits "
                                                    f"drawn in by {FEEDFORWARD_MARGINS[-1]:.0%}")

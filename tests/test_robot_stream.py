@@ -141,7 +141,7 @@ def test_bad_from_to_of_a_robot_stream_is_one_line_and_exit_2(tmp_path, capsys, 
 def test_stream_robot_from_to_reports_the_plate_error_in_json(tmp_path, capsys):
     """`axisrig stream --sim --robot --from --to --json` (issue 11 item 5): one SYNC-aligned stream of the four
     axes, the plate's following error peak and rms (mm) over the whole move, on target, exit 0."""
-    code, out, err = run(capsys, "stream", "--sim", "--config", str(DEFAULT_RIG), "--robot", "--from", "0,-0.8,0",
+    code, out, err = run(capsys, "stream", "--sim", "--robot", "--from", "0,-0.8,0",
                          "--to", "0.1,-0.78,0.05", "--json", "--out", str(tmp_path / "out"))
     assert code == 0, err
     summary = json.loads(out)
@@ -149,4 +149,37 @@ def test_stream_robot_from_to_reports_the_plate_error_in_json(tmp_path, capsys):
     assert plate["complete"] and 0.0 < plate["rms"] <= plate["peak"] < 5.0
     assert summary["on_target"] and summary["underruns"] == 0 and summary["feedforward"] == "rigid"
     assert summary["plan"]["synchronized"] and len(summary["peak_torque_nm"]) == 4
+    # without --config the robot's own drives (examples/flexpicker-rig.yaml), not the single-axis test rig's limits
+    assert [axis["limits"]["w_max"] for axis in summary["plan"]["axes"]] == [18.0] * 4
+    assert summary["model"]["1"].startswith("rigid-body inverse dynamics of ")
+    assert "no friction feedforward" in summary["model"]["1"]   # that rig file names no model files
     assert (tmp_path / "out" / "result.json").exists()
+
+
+def test_the_model_files_friction_counts_against_the_drives_torque_limits():
+    """The friction map of an axis-model file goes on top of every torque sent (drives/feedforward.py), so the
+    plan is drawn in until the sum keeps each drive's limit: a friction of 20 % of tau_max (reached at 2 rad/s) draws
+    it in further (measured: 95 samples without, 112 with)."""
+    from drives.config import DRIVE_CYCLE_S
+    from drives.feedforward import AxisFeedforward, FrictionMap, applied
+    from drives.robot_stream import planned_with_feedforward
+    from planner.waypoints import plan_request
+
+    config = _rig()
+    limits = [config.axis(n).planner_limits for n in config.node_ids]
+    robot = rb.load_robot(str(rb.EXAMPLE_ROBOT))
+
+    def planned(extras):
+        return planned_with_feedforward(
+            lambda drawn_in: plan_request(None, "0,-0.8,0", "0.1,-0.78,0.05", None, drawn_in, DRIVE_CYCLE_S),
+            ("rigid",), robot, limits, [config.axis(n).inertia for n in config.node_ids], DRIVE_CYCLE_S, extras)
+
+    plain, _ = planned(None)
+    level = 0.2 * limits[0].tau_max
+    friction = FrictionMap(np.array([-3.5, 3.5]), np.array([-2.0, 2.0]), np.array([[-level] * 2, [level] * 2]))
+    extras = [AxisFeedforward("test friction", friction)] * 4
+    path, sent = planned(extras)
+    assert path.samples > plain.samples
+    for t, extra, lim in zip(sent["rigid"], extras, limits):
+        tau = applied(extra, t).tau
+        assert lim.tau_min <= tau.min() and tau.max() <= lim.tau_max
