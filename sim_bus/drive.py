@@ -145,6 +145,7 @@ class SimDrive:
         self.buffer: deque = deque()
         self.stream_setpoints = 0        # the host's count of this stream's setpoints, as the drive holds it
         self.target_inc = float(self.bank.st[self.axis, pl.H0 + pl.STEPS_PER_CYCLE - 1])
+        self.start_target_inc = self.target_inc   # the demand at this cycle's start (the last cycle's target)
         self.vel_ff_inc = 0.0
         self.tau_ff_nm = 0.0
         self.missed = 0
@@ -652,6 +653,7 @@ class SimDrive:
     # ------------------------------------------------------------------ the drive cycle
     def begin_cycle(self) -> list[float]:
         """Decide this cycle's demand: the bank's command row (C_ACTIVE .. C_FROZEN)."""
+        self.start_target_inc = self.target_inc
         frozen = 1.0 if "encoder" in self.injected else 0.0
         tmax = self._tmax = self.v[(0x6072, 0)] * self.rated_torque_nm / 1000.0
         state = self.state
@@ -713,6 +715,7 @@ class SimDrive:
         self._last = last
         self._fresh = False
         powered = self.state in _POWERED
+        # the cycle's target is the demand at its end, and `last` is measured then: one instant
         following = self.target_inc - last[pl.O_POS] if powered else 0.0
         if self.trace.active:
             self._feed_trace(self.bank.out[self.axis])
@@ -741,16 +744,30 @@ class SimDrive:
         self._update_statusword()
 
     def _feed_trace(self, out: np.ndarray) -> None:
+        """The cycle's plant steps as trace rows; following error = demand - actual at each step's instant.
+
+        A setpoint is the demand at the end of the cycle that takes it (the host sends the plan at
+        0.4, 0.8, .. ms), and the actual of plant step k is measured (k + 1) x 0.1 ms into the
+        cycle. As a CiA 402 drive's 0x60F4 (0x6062 - 0x6064 at one instant), the demand of step k
+        is the interpolator's: linear from the last cycle's target to this one's, (k + 1) / 4 of
+        the way. Holding the cycle-end target over the cycle instead would add the axis' travel
+        of the rest of the cycle (speed x up to 0.3 ms) to the error the trace shows.
+        """
         steps = np.empty((pl.STEPS_PER_CYCLE, 1 + N_SIGNAL_CODES))
         inc = self.inc_per_rad
-        steps[:, 1] = out[:, pl.O_POS] / inc
+        position = out[:, pl.O_POS]
+        if self.state in _POWERED:
+            fraction = np.arange(1, pl.STEPS_PER_CYCLE + 1) / pl.STEPS_PER_CYCLE
+            demand = self.start_target_inc + fraction * (self.target_inc - self.start_target_inc)
+        else:
+            demand = position                     # no demand unpowered: 0x6062 = 0x6064, no following error
+        steps[:, 1] = position / inc
         steps[:, 2] = out[:, pl.O_VEL] / inc
         steps[:, 3] = out[:, pl.O_TREF]
         steps[:, 4] = out[:, pl.O_TACT]
         steps[:, 5] = out[:, pl.O_TACT] / self.plant.motor_torque_constant_nm_per_a
-        target = self.target_inc if self.state in _POWERED else out[-1, pl.O_POS]
-        steps[:, 6] = target / inc
-        steps[:, 7] = (target - out[:, pl.O_POS]) / inc
+        steps[:, 6] = demand / inc
+        steps[:, 7] = (demand - position) / inc
         steps[:, 8] = self.tau_ff_nm if self.state in _POWERED else 0.0
         self.trace.feed(steps)
         self._trace_status()

@@ -36,8 +36,9 @@ def test_host_stops_sending_mid_move_and_the_drive_quick_stops_within_its_cycles
     sent = axis.setpoints_sent                                        # all of them consumed, then empty cycles
     assert 0.1 / 4e-4 <= sent < trajectory.samples
     demand = axis.trace["position_demand_rad"]
-    # the target holds while the buffer is empty, and moves again (the fault ramp) at the allowed-th empty cycle
-    first_change = sent + np.flatnonzero(demand[sent:] != demand[sent - 1])[0]
+    # the target holds while the buffer is empty, and moves again (the fault ramp) at the allowed-th empty cycle;
+    # sample k is 0.1 ms into cycle k (PROTOCOL.md), so the last setpoint itself is first held at sample `sent`
+    first_change = sent + 1 + np.flatnonzero(demand[sent + 1:] != demand[sent])[0]
     assert sent + allowed - 1 <= first_change <= sent + allowed
     assert truth.omega_rad_s == 0.0 and truth.state == "FAULT"
 
