@@ -12,6 +12,7 @@ Exit code 1 when the stream was stopped (a fault, SIGINT) or its retarget refuse
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -27,6 +28,7 @@ from drives.trajectory_file import join, read_trajectory_csv
 from axisrig.drives_cmd import add_rig_arguments, bus_errors, open_rig, rig_config
 
 PROGRESS_MIN_S = 1.0   # streams shorter than this get no bar
+REPEAT_FOR_MAX_S = 3600.0   # the stream is planned whole and held before it starts: 9e6 samples an axis
 
 
 def register(subparsers) -> None:
@@ -75,6 +77,9 @@ def _angle_or_text(text: str):
 def _targets(args, config) -> dict[int, float | str]:
     """{node: target angle} or {node: csv path}, checked against the config before the bus is touched."""
     axes = args.axis or [config.node_ids[0]]
+    if args.repeat_for is not None and args.repeat_for > REPEAT_FOR_MAX_S:
+        raise TrajectoryError("--repeat-for", args.repeat_for, f"must be at most {REPEAT_FOR_MAX_S:g} s (the stream "
+                              "is planned whole before it starts)")
     if len(set(axes)) != len(axes):
         raise TrajectoryError("--axis", axes, "each axis once (one --to each)")
     if args.buffer is not None and args.buffer < MIN_BUFFER_SETPOINTS:
@@ -136,8 +141,11 @@ def _trajectories(rig, targets, repeat_for_s):
         moves = [there]
         if repeat_for_s:
             back = plan(State(target), State(here), axis.planner_limits, axis.model)
-            while sum(m.duration_s for m in moves) < repeat_for_s:
-                moves += [back, there]
+            if back.duration_s + there.duration_s == 0.0:   # repeating stillness never adds up to S
+                raise TrajectoryError(f"--to (node {node})", target, "is where the axis stands: nothing to repeat")
+            # there, then (back, there) until S seconds of motion
+            pairs = math.ceil(max(0.0, repeat_for_s - there.duration_s) / (back.duration_s + there.duration_s))
+            moves += [back, there] * pairs
         plans[node] = join(moves) if len(moves) > 1 else there
     return plans
 

@@ -169,3 +169,15 @@ def test_a_trajectory_file_without_rows_is_one_line_without_numpys_warning(capsy
         warnings.simplefilter("error", UserWarning)   # pytest would hold it back from stderr; the user sees it
         err = refused(capsys, "stream", "--sim", "--trajectory", path)
     assert err.strip() == "axisrig: move.csv rows = 0: need >= 2 rows of 3 columns"
+
+
+def test_stream_repeat_for_is_bounded_and_refuses_a_move_of_nothing(capsys, tmp_path):
+    """--repeat-for 1e9 planned legs without end (killed after 200 s); --to where the axis stands (the ideal
+    sim's 0) never added up to S seconds of motion: both ran forever."""
+    base = ["stream", "--sim", "--axis", "1", "--out", tmp_path / "out"]
+    err = refused(capsys, *base, "--to", "0.05", "--repeat-for", "1e9")
+    assert "--repeat-for = 1000000000.0: must be at most 3600 s" in err and not (tmp_path / "out").exists()
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("axes: [{node_id: 1}]\nsim: {profile: ideal}\n")
+    err = refused(capsys, *base, "--config", rig, "--to", "0", "--repeat-for", "1")
+    assert "--to (node 1) = 0.0: is where the axis stands: nothing to repeat" in err
