@@ -34,8 +34,8 @@ def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_te
         # commanded and actual agree at the end within one encoder increment
         final = result.axes[1]
         assert abs(final.final_actual_increments - final.final_target_increments) <= 1
-    assert without.max_following_error_rad > 5e-3                        # 9.3 mrad measured
-    assert with_ff.max_following_error_rad <= 0.1 * without.max_following_error_rad   # 0.79 mrad measured
+    assert without.max_following_error_rad > 5e-3                        # 9.37 mrad measured
+    assert with_ff.max_following_error_rad <= 0.1 * without.max_following_error_rad   # 0.43 mrad measured
     trace = with_ff.axes[1].trace
     assert trace["position_rad"][-1] == pytest.approx(0.05, abs=2 * np.pi / (65536 * 33))
 
