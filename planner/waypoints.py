@@ -178,7 +178,7 @@ def plan_request(robot_file, from_text, to_text, waypoints_file, limits: list[Li
         points, file_mode = load_waypoints(waypoints_file)
         return plan_path(robot, points, limits, h, file_mode if mode is None else mode)
     if not (from_text and to_text):
-        raise PlannerInputError("--from", from_text, "--robot plans from --from x,y,z[,phi] to --to x,y,z[,phi] "
-                                                     "(or give --waypoints FILE)")
+        raise PlannerInputError("--to" if from_text else "--from", "(not given)", "--robot plans from --from "
+                                "x,y,z[,phi] to --to x,y,z[,phi] (or give --waypoints FILE)")
     points = [Waypoint(parse_pose("--from", from_text)), Waypoint(parse_pose("--to", to_text))]
     return plan_path(robot, points, limits, h, mode or "time")

@@ -181,3 +181,10 @@ def test_stream_repeat_for_is_bounded_and_refuses_a_move_of_nothing(capsys, tmp_
     rig.write_text("axes: [{node_id: 1}]\nsim: {profile: ideal}\n")
     err = refused(capsys, *base, "--config", rig, "--to", "0", "--repeat-for", "1")
     assert "--to (node 1) = 0.0: is where the axis stands: nothing to repeat" in err
+
+
+@pytest.mark.parametrize("given, missing", [(["--to", "0,-0.75,0"], "--from"), (["--from", "0,-0.7,0"], "--to")])
+def test_plan_robot_names_the_end_that_is_missing(capsys, given, missing):
+    """It said '--from = None' for a missing --from, and '--from = 0,-0.7,0' for a missing --to."""
+    err = refused(capsys, "plan", "--robot", *given)
+    assert err.startswith(f"axisrig: {missing} = (not given): --robot plans from --from x,y,z[,phi] to --to")
