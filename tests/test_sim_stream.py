@@ -63,6 +63,7 @@ def test_prefill_synchronous_start_reports_and_end():
             master.close()
     inc_per_rad = 65536 * 33 / (2 * math.pi)
     steps = np.round(demand * inc_per_rad) - start
-    assert steps[0] == DELTA and steps[3] == DELTA and steps[4] == 2 * DELTA   # first setpoint in the first cycle
+    # the first setpoint in the first cycle; within a cycle the demand goes linearly to its setpoint (PROTOCOL.md)
+    assert list(steps[:8]) == [DELTA * (k + 1) / 4 for k in range(8)]
     statusword, position, level = struct.unpack("<HiH", reports[0])
     assert statusword & 0x6F == 0x27 and level > 0
