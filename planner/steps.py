@@ -302,7 +302,12 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
             break
         u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
         accelerating = tau + c > 0.0
-        theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
+        if constant:
+            # the same step as frame_step's for constant dynamics; calling that here, where its RK4
+            # branch sits in the loop too, made a step ~3x slower
+            theta, omega, tau = zoh_step(theta, omega, tau, u, h, k, c)
+        else:
+            theta, omega, tau = frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table)
         if not landing and accelerating and tau + c < 0.0 and omega > w_lo:
             # touched the limit between samples: from here settle onto it, landing at a sample,
             # rather than bounce under it
@@ -334,6 +339,12 @@ def simulate(x0, u, h, theta0, dtheta, k_table, c_table):
     x[0, 0] = x0[0]
     x[0, 1] = x0[1]
     x[0, 2] = x0[2]
+    if k_table.shape[0] == 1:
+        # `real_step`'s exact ZOH, without its RK4 branch in the loop (see `push_path`)
+        for i in range(n):
+            x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = zoh_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, k_table[0],
+                                                             c_table[0])
+        return x
     for i in range(n):
         x[i + 1, 0], x[i + 1, 1], x[i + 1, 2] = real_step(x[i, 0], x[i, 1], x[i, 2], u[i], h, theta0, dtheta,
                                                           k_table, c_table)
