@@ -15,9 +15,10 @@ trace records torque reference (the loop's output plus the offset) and actual
 torque at 0.1 ms from the stream's start; those are u and y (the current loop
 is identified from what the drive applied, not from what was asked).
 As in the thesis: LS of orders 1..4 and 30 on record 1, IV of orders 1..3
-with instruments from the order-30 model on record 2, every model validated
-on record 3; the chosen model (`current_loop_model`) is the lowest-order IV
-model with a continuous equivalent whose cross-correlation test passes.
+with instruments from the order-30 model on record 2 (refined by prefiltering,
+ident/iv.py), every model validated on record 3; the chosen model
+(`current_loop_model`) is the lowest-order IV model with a continuous
+equivalent, fitting within FIT_TOLERANCE of the best, whose cross-correlation test passes.
 """
 from __future__ import annotations
 
@@ -134,17 +135,18 @@ def fit_prbs(paths: list[Path], h: float, ls_orders=(1, 2, 3, 4, INSTRUMENT_ORDE
 def current_loop_model(models: list[dict]) -> tuple[dict, str]:
     """The IV model (of fit_prbs' report) the current loop gets, and why: the lowest order whose
     cross-correlation test passes at 99 % (thesis 4.5: a right model's residual need not be white
-    under coloured noise, but it must not depend on the input), else the lowest order within
-    FIT_TOLERANCE of the best fit (a higher order that fits no better is not more right); only
-    models with a continuous equivalent (the stream's torque lead needs G(s))."""
+    under coloured noise, but it must not depend on the input) among those within FIT_TOLERANCE of
+    the best fit (the refined IV order 1 of a second-order loop can pass the test at 63 % fit against
+    96 %), else the lowest order within FIT_TOLERANCE of the best fit (a higher order that fits no
+    better is not more right); only models with a continuous equivalent (the stream's torque lead needs G(s))."""
     iv = [m for m in models if m["method"] == "iv" and "poles" in m["continuous"]]
     if not iv:
         raise BadDataError("no IV model of the current loop has a continuous equivalent; record longer or more")
-    passing = [m for m in iv if m["tests"]["crosscorr_pass_99"]]
-    if passing:
-        return min(passing, key=lambda m: m["order"]), "the lowest-order IV model passing the cross-correlation test"
     best = max(m["tests"]["fit_percent"] for m in iv)
     close = [m for m in iv if m["tests"]["fit_percent"] >= best - FIT_TOLERANCE]
+    passing = [m for m in close if m["tests"]["crosscorr_pass_99"]]
+    if passing:
+        return min(passing, key=lambda m: m["order"]), "the lowest-order IV model passing the cross-correlation test"
     return min(close, key=lambda m: m["order"]), (f"no IV model passed the cross-correlation test: the lowest-order "
                                                   f"one within {FIT_TOLERANCE:g} % of the best fit")
 
