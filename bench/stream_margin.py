@@ -1,7 +1,7 @@
 """The real-time stream's margin (issue 14 item 4): the lowest buffer level, before and after the real-time host.
 
     .venv/bin/python bench/stream_margin.py [--seconds 60] [--loss 0.01] [--cases all|in-process|served after|hog,...]
-                                            [--buffer-target 150] [--missed-cycles-allowed 50] [--repeat 1]
+                                            [--buffer-target 800] [--missed-cycles-allowed 255] [--repeat 1]
 
 Each case is one `axisrig stream --realtime --json` of four axes (0 -> 0.5 rad and back for
 --seconds of motion, 1 % of every axis' setpoint frames lost by default: the rig file's
@@ -14,7 +14,9 @@ Each case is one `axisrig stream --realtime --json` of four axes (0 -> 0.5 rad a
   SCHED_FIFO, gc running) or `after` (every thread SCHED_FIFO, memory locked, gc paused);
 - with or without one CPU-bound process beside it (`python -c "while True: pass"`, killed after);
 - the drives' buffer target and missed_cycles_allowed (0x2200:6) of the rig file (default: the
-  example's 150 setpoints = 60 ms and 50 SYNC periods = 40 ms).
+  depth this shared 2-core VM needs, drives/PROTOCOL.md: 800 setpoints = 320 ms and 255 SYNC
+  periods = 204 ms, since the machine itself stalls a lone real-time thread by up to ~75 ms;
+  `--buffer-target 150 --missed-cycles-allowed 50` is the example rig file's, for a real-time host).
 
 The simulation runs the drive defaults' physics (sim profile ideal), so what differs between
 cases is the host's timing. Beside each case a probe, a lone SCHED_FIFO thread in a process of
@@ -185,8 +187,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0, help="seconds of motion per stream")
     parser.add_argument("--loss", type=float, default=0.01, help="fraction of every axis' setpoint frames lost")
     parser.add_argument("--cases", default="all", help="all, or the cases whose names contain one of these (comma list)")
-    parser.add_argument("--buffer-target", type=int, default=150, help="buffer_target_setpoints of the rig file")
-    parser.add_argument("--missed-cycles-allowed", type=int, default=50, help="missed_cycles_allowed (0x2200:6)")
+    parser.add_argument("--buffer-target", type=int, default=800, help="buffer_target_setpoints of the rig file")
+    parser.add_argument("--missed-cycles-allowed", type=int, default=255, help="missed_cycles_allowed (0x2200:6)")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each case, interleaved")
     parser.add_argument("--probe", action="store_true", help=argparse.SUPPRESS)   # the machine probe's process
     args = parser.parse_args()
