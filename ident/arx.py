@@ -152,9 +152,3 @@ def simulate(model: ArxModel, u, y_start) -> np.ndarray:
     initial = signal.lfiltic(b, a, start[::-1], u[:n][::-1])
     rest, _ = signal.lfilter(b, a, u[n:], zi=initial)
     return np.concatenate((start, rest))
-
-
-def equation_error(model: ArxModel, u, y) -> np.ndarray:
-    """One-step-ahead prediction error y[k+1] - phi_k^T theta (k = n-1..N-2): the ARX residual."""
-    phi, target = regression(np.asarray(u, float), np.asarray(y, float), model.order)
-    return target - phi @ model.theta
