@@ -218,10 +218,11 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
                                      cycles, options.feedforward, leads[node])
                 for node, profile in profiles.items()}
 
-    def setpoints_from(index: int) -> dict[int, AxisSetpoints]:
-        return setpoints_of(plans, {node: int(rig.drive(node).read_at(index)) for node in plans}, cycles)
+    def starts_at(index: int) -> dict[int, int]:
+        return {node: int(rig.drive(node).read_at(index)) for node in plans}
 
-    setpoints_from(0x6064)   # refuses a trajectory that does not start at the axis before enabling it
+    # refuses a trajectory that does not start at the axis before enabling it
+    setpoints_of(plans, starts_at(0x6064), cycles)
     target, capacity = _buffer_target(rig, list(plans), options)
     for drive in rig.drives.values():
         drive.check_no_fault()
@@ -230,9 +231,9 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
         drive.enable()
         drive.write_at(0x2200, 3, STREAM_IDLE)
     # from the drive's own target (0x607A = 0x6064 on enabling): the anchors count in its frame exactly
-    setpoints = setpoints_from(0x607A)
+    starts = starts_at(0x607A)
+    setpoints = setpoints_of(plans, starts, cycles)
     if options.retarget is not None:   # from the same start positions, so what was sent stays as sent
-        starts = {node: int(sp.target_increments[0] - sp.delta_increments[0]) for node, sp in setpoints.items()}
         options.retarget.begin(rig, planned, leads, lambda trajectories, n: setpoints_of(
             {node: applied(feedforwards[node], t) for node, t in trajectories.items()}, starts, n))
     streamer = _Streamer(rig, setpoints, cycles, options, target, capacity)
