@@ -64,6 +64,8 @@ def _d2c_lines(c: dict) -> list[str]:
 
 
 def _prbs_lines(r: dict) -> list[str]:
+    from ident.prbs_session import chosen_entry
+
     lines = [f"{'model':>7} {'poles (rad/s)':<48} {'fit %':>6}  residual tests (99 %)"]
     for m in r["models"]:
         poles = _roots(m["continuous"]["poles"][:3]) + (" ..." if len(m["continuous"].get("poles", [])) > 3 else "") \
@@ -71,7 +73,7 @@ def _prbs_lines(r: dict) -> list[str]:
         t = m["tests"]
         lines.append(f"{m['method'].upper():>4} {m['order']:<2} {poles:<48} {t['fit_percent']:>6.1f}  "
                      f"auto {'pass' if t['autocorr_pass_99'] else 'FAIL'}, cross {'pass' if t['crosscorr_pass_99'] else 'FAIL'}")
-    chosen = next(m for m in r["models"] if (m["method"], m["order"]) == (r["chosen"]["method"], r["chosen"]["order"]))
+    chosen = chosen_entry(r)
     lines += [f"chosen: {chosen['method'].upper()} order {chosen['order']} ({r['chosen']['because']})",
               *_continuous_lines(chosen["continuous"]), f"model file: {r['model_file']}"]
     return lines

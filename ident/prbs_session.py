@@ -150,3 +150,9 @@ def current_loop_model(models: list[dict]) -> tuple[dict, str]:
     return min(close, key=lambda m: m["order"]), (f"no IV model passed the cross-correlation test: the lowest-order "
                                                   f"one within {FIT_TOLERANCE:g} % of the best fit")
 
+
+def chosen_entry(report: dict) -> dict:
+    """The entry of fit_prbs' report["models"] that its report["chosen"] names."""
+    chosen = report["chosen"]
+    return next(m for m in report["models"] if (m["method"], m["order"]) == (chosen["method"], chosen["order"]))
+

@@ -39,7 +39,7 @@ from ident.friction_session import run_map
 from ident.iv import fit_iv
 from ident.model_file import HEADER, read_axis_model, update_axis_model, write_whole
 from ident.pendulum_session import run_free_swing
-from ident.prbs_session import io_of
+from ident.prbs_session import chosen_entry, io_of
 from ident.recording import read_recording
 from ident.session_config import SessionSettings
 from ident.uncertainty import continuous_spread, inertia_per_period
@@ -88,8 +88,7 @@ def run_axis_steps(axes: dict, settings: SessionSettings, state: SessionState, r
 
 def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     report = prbs_experiment(axis, settings.prbs, out, model_path(out.parent, node))
-    entry = next(m for m in report["models"] if (m["method"], m["order"]) == (report["chosen"]["method"],
-                                                                               report["chosen"]["order"]))
+    entry = chosen_entry(report)
     why = report["chosen"]["because"]
     paths = [Path(p) for p in report["records"]]
     (u1, y1, _), (u2, y2, _) = io_of(paths[0]), io_of(paths[1])
