@@ -223,7 +223,7 @@ def _run_robot(args) -> int:
     """--robot: plan the synchronised move within the drives' limits, stream all four axes on the coupled sim."""
     from axisrig.stream_robot import run_stream
 
-    return run_stream(args, rig_config(args), lambda: out_folder(
+    return run_stream(args, lambda: out_folder(
         "--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())))
 
 

@@ -111,18 +111,18 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
     return runs, out
 
 
-def run_stream(args, config, out_folder) -> int:
+def run_stream(args, out_folder) -> int:
     """`axisrig stream --sim --robot`: one feedforward (--ff); exit 1 when a drive stopped it or it ended off target.
 
-    config is the rig file's (--config); without one the robot streams on its own drives (DEFAULT_RIG), as
+    The rig file is --config's; without one the robot streams on its own drives (DEFAULT_RIG), as
     `bench feedforward` does, not on the rig defaults: their limits (tau 0.5 Nm, u 100 Nm/s, w 2 rad/s) are the
     thesis' single-axis test rig's, at which the arms' unfed Coulomb friction (0.06 Nm) is an eighth of the torque.
     """
+    from drives.config import load_config
+
+    config = load_config(args.config or DEFAULT_RIG)
     if not args.sim:
         raise TrajectoryError("--robot", args.robot, "streams to the coupled simulated robot: add --sim")
-    if not args.config:
-        from drives.config import load_config
-        config = load_config(DEFAULT_RIG)
     (run,), out = stream_robot(config, args.robot or None,
                                (args.from_pose, args.to[0] if args.to else None, args.waypoints), (args.ff,),
                                out_folder, args.settle)
