@@ -67,10 +67,10 @@ def fit_iv(u1, y1, order: int, u2=None, y2=None, instrument_order: int = INSTRUM
     instrument_model = fit_ls(u1, y1, instrument_order, "instrument-model data")
     theta, unscaled = _iv_step(u2, y2, instruments(instrument_model, u2, y2), order)
     for _ in range(refinements):
-        a = np.concatenate(([1.0], -theta[:order]))
-        slowest = np.max(np.abs(np.roots(a)))
+        slowest = _slowest_pole(theta, order)
         if not slowest < 1.0:
             break    # 1/A(q) would not decay: no refinement of an unstable estimate
+        a = np.concatenate(([1.0], -theta[:order]))
         x = signal.lfilter(np.concatenate(([0.0], theta[order:])), a, u2)
         d = _noise_model(y2 - x)
         settle = min(int(np.ceil(np.log(SETTLE) / np.log(max(slowest, 1e-300)))), len(u2) // 2)
@@ -79,7 +79,7 @@ def fit_iv(u1, y1, order: int, u2=None, y2=None, instrument_order: int = INSTRUM
             return signal.lfilter(d, a, s)[settle:]
 
         refined, _ = _iv_step(prefiltered(u2), prefiltered(y2), prefiltered(x), order)
-        if not np.max(np.abs(np.roots(np.concatenate(([1.0], -refined[:order]))))) < 1.0:
+        if not _slowest_pole(refined, order) < 1.0:
             break    # an over-parameterised order (e.g. 3 of a second-order loop) can flip its spare pole out
         theta = refined
     # Covariance and residual as the thesis' IV estimate's, at the refined theta: conservative (the
@@ -98,6 +98,11 @@ def _iv_step(u, y, z, order: int) -> tuple[np.ndarray, np.ndarray]:
     check_regular(cross, u, order, what="instrument matrix Z^T Phi")
     cross_inverse = np.linalg.inv(cross)
     return np.linalg.solve(cross, z_rows.T @ target), cross_inverse @ (z_rows.T @ z_rows) @ cross_inverse.T
+
+
+def _slowest_pole(theta: np.ndarray, order: int) -> float:
+    """The largest pole magnitude of the ARX theta's A(q): below 1 it is stable."""
+    return np.max(np.abs(np.roots(np.concatenate(([1.0], -theta[:order])))))
 
 
 def _noise_model(v: np.ndarray) -> np.ndarray:
