@@ -181,7 +181,7 @@ def run(args) -> int:
         if isinstance(target, str):   # the whole file is checked before anything is sent
             from drives.setpoints import check_trajectory
             check_trajectory(config.axis(node).name, read_trajectory_csv(target), config.axis(node))
-    out = out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
+    out = _out(args)
     with open_rig(args, config, realtime=args.realtime) as rig:
         from drives.retarget import NewTarget, Retargets
 
@@ -223,8 +223,12 @@ def _run_robot(args) -> int:
     """--robot: plan the synchronised move within the drives' limits, stream all four axes on the coupled sim."""
     from axisrig.stream_robot import run_stream
 
-    return run_stream(args, lambda: out_folder(
-        "--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime())))
+    return run_stream(args, lambda: _out(args))
+
+
+def _out(args) -> Path:
+    """The recordings' folder: --out, else out/stream-<UTC time>."""
+    return out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
 
 
 def _print_summary(result, out: Path) -> None:
