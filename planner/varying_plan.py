@@ -111,7 +111,7 @@ class VaryingAxis:
         for attempt in range(attempts):
             refine = attempt > 0
             problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
-            if attempt == 0:
+            if planned is self.limits:     # the limits as given (the refined retry too): the kept search
                 search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
                                              problem)
             else:
