@@ -57,13 +57,12 @@ import numpy as np
 
 from planner.errors import SampleCountBlocked
 from planner.lock_to_first import blend, candidates, closest_pair, held_controls
-from planner.model import (AxisModel, Limits, State, validate_constants, validate_dynamics, validate_limits,
-                           validate_state)
-from planner.plan import FINISH_TOLERANCE, ends_on, plan, require_sample_bound, trajectory_from_rows
+from planner.model import AxisModel, Limits, State, validate_constants, validate_limits
+from planner.plan import FINISH_TOLERANCE, ends_on, plan, require_sample_bound, trajectory_from_rows, validated_table
 from planner.search import MIN_LENGTH, at_rest, new_search, problem_of, sized
 from planner.steps import sampled
 from planner.trajectory import Trajectory
-from planner.varying_plan import VaryingAxis, move_range
+from planner.varying_plan import VaryingAxis
 
 
 class AxisCounts:
@@ -135,11 +134,7 @@ def prepared(start: State, finish: State, limits: Limits, model: AxisModel):
     """(x0, finish, dynamics table) of a validated move, as `plan` validates it."""
     validate_limits(limits)
     validate_constants(model)
-    low, high = move_range(start, finish, limits, model)
-    validate_dynamics(model, limits, low, high)
-    validate_state("start", start, limits, model, backward=False)
-    validate_state("finish", finish, limits, model, backward=True)
-    return start.as_array(), finish.as_array(), model.dynamics_table(low, high)
+    return start.as_array(), finish.as_array(), validated_table(start, finish, limits, model)
 
 
 def _shortest_if(samples: int, start: State, finish: State, limits: Limits, model: AxisModel) -> Trajectory:

@@ -36,11 +36,7 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
     if brake_start:
         from planner.braking import braked_plan   # it plans on with plan()
         return braked_plan(start, finish, limits, model)
-    low, high = move_range(start, finish, limits, model)
-    validate_dynamics(model, limits, low, high)
-    validate_state("start", start, limits, model, backward=False)
-    validate_state("finish", finish, limits, model, backward=True)
-    table = model.dynamics_table(low, high)
+    table = validated_table(start, finish, limits, model)
     require_sample_bound(start, finish, limits, model, table)
     x0, xf = start.as_array(), finish.as_array()
     if not model.varying:
@@ -53,6 +49,16 @@ def plan(start: State, finish: State, limits: Limits, model: AxisModel = AxisMod
                                  f"not on {finish}")
         return trajectory
     return trajectory_from_rows(*VaryingAxis(start, finish, limits, model, FINISH_TOLERANCE, table).least(), model.h)
+
+
+def validated_table(start: State, finish: State, limits: Limits, model: AxisModel):
+    """The dynamics table over the move's range, once the model's dynamics there and both ends
+    are checked (PlannerInputError); limits and constants are checked before (`plan`)."""
+    low, high = move_range(start, finish, limits, model)
+    validate_dynamics(model, limits, low, high)
+    validate_state("start", start, limits, model, backward=False)
+    validate_state("finish", finish, limits, model, backward=True)
+    return model.dynamics_table(low, high)
 
 
 def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:
