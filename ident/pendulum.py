@@ -61,8 +61,14 @@ def inertia_from_omega(omega_e: float, mass_kg: float, l_mass_m: float, omega_e_
     l_mass_m = _positive("l_mass", l_mass_m)
     if not (np.isfinite(omega_e_std) and omega_e_std >= 0):
         raise BadDataError(f"omega_e_std is {omega_e_std!r}; it must be >= 0")
-    i_pivot = l_mass_m * mass_kg * g / omega_e**2
-    i_centre = i_pivot - mass_kg * l_mass_m**2
+    # Products and quotients, not **: out of float range they give inf (refused here) or 0, not an OverflowError.
+    i_pivot = l_mass_m * mass_kg * g / omega_e / omega_e
+    i_centre = i_pivot - mass_kg * l_mass_m * l_mass_m
+    if not np.isfinite(i_pivot):
+        raise BadDataError(
+            f"omega_e = {omega_e:g} rad/s, mass = {mass_kg:g} kg and l_mass = {l_mass_m:g} m give "
+            f"I_pivot = l_mass m g / omega_e^2 = {i_pivot}; it must be a finite number"
+        )
     if i_centre <= 0:
         raise BadDataError(
             f"omega_e = {omega_e:g} rad/s with l_mass = {l_mass_m:g} m gives I_centre = {i_centre:.3g} kg m^2 <= 0; "
@@ -84,13 +90,18 @@ def omega_from_stopwatch(runs: list[StopwatchRun], stopwatch_std_s: float = STOP
         raise BadDataError("no stopwatch runs given; give at least one total time T with its oscillation count N")
     times = np.array([_positive("time", run.time_s) for run in runs])
     counts = np.array([_positive("oscillations", run.oscillations) for run in runs])
+    with np.errstate(over="ignore"):  # a frequency out of float range is inf, refused just below
+        own = 2 * np.pi * counts / times
+    if not np.all(np.isfinite(own)):
+        run = runs[int(np.argmin(np.isfinite(own)))]
+        raise BadDataError(f"{run.oscillations:g} oscillations in {run.time_s:g} s give 2 pi N / T = inf rad/s; "
+                           "it must be a finite frequency")
     total_time = times.sum()
     omega = 2 * np.pi * counts.sum() / total_time
     timing_std = omega * stopwatch_std_s * np.sqrt(len(runs)) / total_time
     scatter_std = 0.0
     if len(runs) > 1:
         weights = times / total_time
-        own = 2 * np.pi * counts / times
         scatter_std = np.sqrt(np.sum(weights * (own - omega) ** 2) / (len(runs) - 1))
     return float(omega), float(max(timing_std, scatter_std))
 

@@ -188,3 +188,9 @@ def test_plan_robot_names_the_end_that_is_missing(capsys, given, missing):
     """It said '--from = None' for a missing --from, and '--from = 0,-0.7,0' for a missing --to."""
     err = refused(capsys, "plan", "--robot", *given)
     assert err.startswith(f"axisrig: {missing} = (not given): --robot plans from --from x,y,z[,phi] to --to")
+
+
+def test_an_eigenfrequency_whose_square_overflows_is_refused_by_the_pendulums_rule(capsys):
+    """--omega 1e300 squared raised OverflowError (a traceback); it swings far faster than sqrt(g / l_mass)."""
+    err = refused(capsys, "ident", "pendulum", "--mass", "1", "--l-mass", "0.3", "--omega", "1e300")
+    assert "omega_e = 1e+300 rad/s with l_mass = 0.3 m gives I_centre = -0.09 kg m^2 <= 0" in err

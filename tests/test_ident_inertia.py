@@ -1,4 +1,6 @@
 """Pendulum inertia from the thesis' own data (4.1-4.2, with the DESIGN.md errata) and oscillation inertia."""
+import re
+
 import numpy as np
 import pytest
 
@@ -49,6 +51,21 @@ def test_free_swing_recording_gives_the_eigenfrequency_and_inertia():
 def test_pendulum_refuses_a_frequency_faster_than_a_point_mass():
     with pytest.raises(BadDataError, match="I_centre"):
         inertia_from_omega(6.0, 0.085, 0.372)
+
+
+@pytest.mark.parametrize("omega, mass, l_mass, rule", [
+    (1e300, 1.0, 0.3, "I_centre = -0.09 kg m^2 <= 0"),  # omega_e^2 beyond float range: I_pivot 0
+    (1e-200, 1.0, 0.3, "I_pivot = l_mass m g / omega_e^2 = inf; it must be a finite number"),
+    (0.1, 1e308, 10.0, "I_pivot = l_mass m g / omega_e^2 = inf; it must be a finite number"),
+])
+def test_pendulum_values_out_of_float_range_are_refused_not_overflowed(omega, mass, l_mass, rule):
+    with pytest.raises(BadDataError, match=re.escape(rule)):
+        inertia_from_omega(omega, mass, l_mass)
+
+
+def test_a_stopwatch_run_whose_frequency_is_out_of_float_range_is_refused():
+    with pytest.raises(BadDataError, match=re.escape("1e+300 oscillations in 1e-300 s give 2 pi N / T = inf")):
+        inertia_from_stopwatch([StopwatchRun(10.0, 7.0), StopwatchRun(1e-300, 1e300)], 1.0, 0.3)
 
 
 def test_oscillation_inertia_of_a_lagging_arm_uses_the_actual_phase():
