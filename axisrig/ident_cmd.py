@@ -251,6 +251,7 @@ def _run_free_swing(args) -> int:
 
     settings = SwingSettings(mass_kg=args.mass, l_mass_m=args.l_mass, start_rad=args.start_angle,
                              swing_s=args.swing_time)
+    settings.check()   # before the rig starts and --out is made
     with _experiment_axis(args) as axis:
         result = run_free_swing(axis, settings, args.out)
     report = result.as_dict()

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drives.stream import TRACE_MAX_SAMPLES
 from ident.errors import ExperimentConfigError
 from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis
 from ident.motion import smooth_move
@@ -35,6 +36,11 @@ class SwingSettings:
             raise ExperimentConfigError(f"start_rad is {self.start_rad}; |start| must lie in (0, 0.3] rad (small angles)")
         if not (self.swing_s >= 2.0 and 1e-4 <= self.sample_time_s <= 0.01):
             raise ExperimentConfigError("swing_s must be >= 2 s and sample_time_s within 0.1..10 ms")
+        longest_s = TRACE_MAX_SAMPLES * self.sample_time_s
+        if not self.swing_s <= longest_s:   # else the drive refuses the trace's sample count (0x2300:4)
+            raise ExperimentConfigError(
+                f"swing_s is {self.swing_s:g} s; at sample_time_s {self.sample_time_s:g} s it must be at most "
+                f"{longest_s:g} s (the drive's trace holds {TRACE_MAX_SAMPLES} samples)")
 
 
 def run_free_swing(axis: ExperimentAxis, settings: SwingSettings, out_dir: str | Path) -> PendulumResult:

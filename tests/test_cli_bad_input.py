@@ -194,3 +194,12 @@ def test_an_eigenfrequency_whose_square_overflows_is_refused_by_the_pendulums_ru
     """--omega 1e300 squared raised OverflowError (a traceback); it swings far faster than sqrt(g / l_mass)."""
     err = refused(capsys, "ident", "pendulum", "--mass", "1", "--l-mass", "0.3", "--omega", "1e300")
     assert "omega_e = 1e+300 rad/s with l_mass = 0.3 m gives I_centre = -0.09 kg m^2 <= 0" in err
+
+
+@pytest.mark.parametrize("swing_time", ["1e9", "100.5", "inf"])
+def test_a_swing_longer_than_the_drive_trace_holds_is_refused_before_the_rig_runs(capsys, tmp_path, swing_time):
+    """0x2300:4 holds 100 000 samples (1 ms each: 100 s); 1e9 s was canopen's 'Value does not fit' traceback."""
+    err = refused(capsys, "ident", "pendulum", "--sim", "--axis", "1", "--mass", "1", "--l-mass", "0.3",
+                  "--swing-time", swing_time, "--out", tmp_path / "out")
+    assert f"swing_s is {float(swing_time):g} s; at sample_time_s 0.001 s it must be at most 100 s" in err
+    assert not (tmp_path / "out").exists()
