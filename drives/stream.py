@@ -196,6 +196,7 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
     plans = _by_node(rig, trajectories)
     for node, trajectory in plans.items():
         check_trajectory(config.axis(node).name, trajectory, config.axis(node))
+    target, capacity = _buffer_target(rig, list(plans), options)   # refused before the stream says anything
     load = rig.bus_load(axes=len(plans))
     warning = check_bus_load(load)
     options.log(load.summary())
@@ -223,7 +224,6 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
 
     # refuses a trajectory that does not start at the axis before enabling it
     setpoints_of(plans, starts_at(0x6064), cycles)
-    target, capacity = _buffer_target(rig, list(plans), options)
     for drive in rig.drives.values():
         drive.check_no_fault()
     for node in plans:

@@ -203,3 +203,11 @@ def test_a_swing_longer_than_the_drive_trace_holds_is_refused_before_the_rig_run
                   "--swing-time", swing_time, "--out", tmp_path / "out")
     assert f"swing_s is {float(swing_time):g} s; at sample_time_s 0.001 s it must be at most 100 s" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_buffer_deeper_than_the_drives_hold_is_refused_before_the_bus_load_line(capsys, tmp_path):
+    """0x2200:1 holds 1024 setpoints; --buffer 100000 was refused only after the stream printed its bus load."""
+    err = refused(capsys, "stream", "--sim", "--axis", "1", "--to", "0.05", "--buffer", "100000",
+                  "--out", tmp_path / "out")
+    assert err.strip() == ("axisrig: buffer_target_setpoints = 100000: must be within 4..1020 setpoints "
+                           "(two frames up to the drives' capacity 1024 less two frames)")
