@@ -27,7 +27,8 @@ SYNC waits for the host. The stream's lowest buffer level shows the margin left.
 
 A new target that cannot be planned (outside the axis' position limits, a
 planner error, a streamed file instead of a plan) or that comes after the move's
-last setpoint was sent is refused with the reason; the stream goes on as it was.
+last setpoint was sent is refused with the reason; the stream goes on as it was. One scheduled at
+or after the move's last sample is refused before the stream starts (`check_schedule`).
 Works the same on a real bus: only setpoints not yet sent change.
 """
 from __future__ import annotations
@@ -117,6 +118,16 @@ class Retargets:
         """The stream starts: its planned trajectories, torque leads (s) and how it makes setpoints
         ({node: trajectory}, cycles) from the start positions it streams from."""
         self._rig, self._planned, self._leads_s, self._make = rig, dict(planned), leads_s, make_setpoints
+
+    def check_schedule(self, trajectories) -> None:
+        """Before the stream starts: a new target due at or after the move's last sample is refused
+        (by then every setpoint has been sent, there is nothing left to splice into)."""
+        end_s = max(len(t.theta) - 1 for t in trajectories) * DRIVE_CYCLE_S
+        with self._lock:
+            late = [t.at_s for t in self._pending if t.at_s is not None and t.at_s >= end_s]
+        if late:
+            raise TrajectoryError("retarget at_s", late[0], f"is at or after the move's last sample ({end_s:g} s "
+                                  "into the stream): its setpoints are all sent by then; retarget earlier")
 
     def splice(self, consumed: int, sent: int) -> dict[int, AxisSetpoints] | None:
         """The whole stream's setpoints with the new targets due spliced in; None when none is due

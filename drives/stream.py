@@ -197,6 +197,8 @@ def run_stream(rig, trajectories, options: StreamOptions) -> StreamResult:
     for node, trajectory in plans.items():
         check_trajectory(config.axis(node).name, trajectory, config.axis(node))
     target, capacity = _buffer_target(rig, list(plans), options)   # refused before the stream says anything
+    if options.retarget is not None:
+        options.retarget.check_schedule(plans.values())
     load = rig.bus_load(axes=len(plans))
     warning = check_bus_load(load)
     options.log(load.summary())

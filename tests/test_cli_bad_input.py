@@ -211,3 +211,11 @@ def test_a_buffer_deeper_than_the_drives_hold_is_refused_before_the_bus_load_lin
                   "--out", tmp_path / "out")
     assert err.strip() == ("axisrig: buffer_target_setpoints = 100000: must be within 4..1020 setpoints "
                            "(two frames up to the drives' capacity 1024 less two frames)")
+
+
+def test_a_retarget_due_after_the_moves_last_sample_is_refused_before_the_stream(capsys, tmp_path):
+    """--retarget-at 100 on a 0.06 s move streamed it whole, then exit 1: 'the retarget was refused'."""
+    err = refused(capsys, "stream", "--sim", "--axis", "1", "--to", "0.05", "--retarget-at", "100", "--to", "0.1",
+                  "--out", tmp_path / "out")
+    assert err.startswith("axisrig: retarget at_s = 100.0: is at or after the move's last sample (")
+    assert not list((tmp_path / "out").iterdir())   # nothing streamed, nothing recorded

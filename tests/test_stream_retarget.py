@@ -28,7 +28,9 @@ def test_axisrig_stream_retarget_at_reports_where_it_replanned_and_how_long_it_t
 
 
 def test_a_retarget_too_late_for_the_move_is_refused_with_exit_1(tmp_path, capsys):
-    code = main(["stream", "--sim", "--axis", "1", "--to", "0.5", "--retarget-at", "5", "--to", "0.1",
+    """12 ms before the 0.282 s move ends: its last setpoint went out with the buffer's 60 ms ahead
+    (one due at or after the end is refused before streaming, test_cli_bad_input.py)."""
+    code = main(["stream", "--sim", "--axis", "1", "--to", "0.5", "--retarget-at", "0.27", "--to", "0.1",
                  "--json", "--no-trace", "--out", str(tmp_path)])
     captured = capsys.readouterr()
     (late,) = json.loads(captured.out)["retarget"]
