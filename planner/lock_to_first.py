@@ -20,7 +20,16 @@ How it works, and how it extends the thesis so that it is exact on the grid:
    that puts the end exactly on the finish is itself a trajectory within every
    limit (the limits are convex). This is the thesis' interpolation of two
    neighbouring backward paths (Fig. 3.8) applied to whole patched
-   trajectories, so nothing jumps at the patch.
+   trajectories, so nothing jumps at the patch. The two are taken from the
+   patches the search itself found at N (and, for a rest finish, at N - 1):
+   it stops at N only once one of them reaches the finish and one falls short
+   of it, so they bracket the finish already. Any bracketing pair gives a
+   trajectory of N samples within every limit; scanning every patch of N again
+   could only find a closer pair, not a shorter count (it cost up to half the
+   planning time on the longest moving-state cases). A side whose reach the
+   search proved by monotonicity at a smaller count (`search.first_reaching`)
+   is scanned at N up to its first patch that reaches; of the pairs found,
+   `closest_pair` still prefers two of one kind.
 4. No shorter N exists among the patches: the push-up patches bound from above
    every position reachable at the finish's velocity and torque in N samples,
    the push-down ones from below (thesis Eqs. 2.53, 2.59, 2.66, 2.67). Starts
@@ -42,7 +51,7 @@ from numba import njit
 
 from planner.duration_bound import least_samples
 from planner.patches import BACKWARD_FRAMES, COMBINATIONS, FORWARD_FRAMES, PATCH_FIELDS, patch_controls
-from planner.search import (FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
+from planner.search import (COMPLETE, FIRST_FOUND, at_rest, cached_scan, direction, first_intersection, patches,
                             problem_of)
 from planner.steps import sampled, simulate
 
@@ -74,17 +83,15 @@ def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_tab
     n, search = first_intersection(problem, rest_finish, bound)
     if n < 0:
         return np.empty((7, 0)), n
-    for every_side in (False, True):
-        # For a rest finish the patch that first reached the finish in n samples and those of
-        # n - 1 samples bracket it (n - 1 fell short); the thesis interpolates such neighbours.
-        rows = candidates(search, n, problem, rest_finish, not every_side, every_side)
+    for source in range(3):
+        # 0: the patches the search kept: it returns n only once one of them reaches the finish and
+        # one falls short, so they bracket it; 1: with the sides of n it proved without a scan of n
+        # scanned now; 2 (never needed on the seeded cases): every patch of both sides.
+        if source < 2:
+            rows = found_rows(search, n, problem, rest_finish, source == 1)
+        else:
+            rows = candidates(search, n, problem, rest_finish, False, True)
         above, below = closest_pair(rows, finish[0])
-        if above < 0 and not every_side:
-            # The search's early-stopped scan of the other side may hold a patch on the near side
-            # of the finish (`search.falls_short`): with the finish side's it brackets the finish
-            # as well, without a complete scan of both sides.
-            rows = np.concatenate((rows, kept_rows(search, n, -direction(problem))))
-            above, below = closest_pair(rows, finish[0])
         if above >= 0:
             u, patch_index = blend(rows[above], rows[below], held_controls(n, rows[above], search),
                                    held_controls(n, rows[below], search), finish[0])
@@ -133,11 +140,39 @@ def candidates(search, n, problem, rest_finish, first_found, every_side):
 
 
 @njit(cache=True)
-def kept_rows(search, n, side):
-    """Rows [count, patch...] of the search's early-stopped scan of n samples on side (none if not kept)."""
-    rows = np.empty((2 * COMBINATIONS, 1 + PATCH_FIELDS))
-    kept, hi, lo = cached_scan(search, n, side, FIRST_FOUND)
-    return rows[:_add_rows(rows, 0, n, hi, lo)] if kept else rows[:0]
+def found_rows(search, n, problem, rest_finish, scan_missing):
+    """Rows [count, patch...] of the patches the search kept for n samples on both sides and, for a
+    rest finish, for n - 1 samples on the finish's side (held one sample at the finish).
+
+    scan_missing: a side of n samples the search did not scan (it proved that side's
+    reach by monotonicity at a smaller count, `search.first_reaching`, or needed
+    only the n - 1 samples) is scanned now, up to its first patch at or beyond the
+    finish in that side's direction.
+    """
+    d = direction(problem)
+    rows = np.empty((6 * COMBINATIONS, 1 + PATCH_FIELDS))
+    found = 0
+    for side in (d, -d):
+        kept, hi, lo = kept_scan(search, n, side)
+        if not kept and scan_missing:
+            kept = True
+            hi, lo = patches(search, n, side, side, problem)
+        if kept:
+            found = _add_rows(rows, found, n, hi, lo)
+    if rest_finish and n > 2:
+        kept, hi, lo = kept_scan(search, n - 1, d)
+        if kept:
+            found = _add_rows(rows, found, n - 1, hi, lo)
+    return rows[:found]
+
+
+@njit(cache=True)
+def kept_scan(search, n, side):
+    """(kept, hi, lo) of the search's scan of n samples on side, complete or early-stopped."""
+    kept, hi, lo = cached_scan(search, n, side, COMPLETE)
+    if kept:
+        return kept, hi, lo
+    return cached_scan(search, n, side, FIRST_FOUND)
 
 
 @njit(cache=True, inline="always")
