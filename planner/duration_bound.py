@@ -50,16 +50,19 @@ def least_samples(x0: np.ndarray, finish: np.ndarray, h: float, limits: np.ndarr
     x0, finish: [theta rad, omega rad/s, tau Nm]; limits: [u_min, u_max, tau_min,
     tau_max, w_min, w_max] (Nm/s, Nm, rad/s); k = G / I (1/(kg m^2)); c = tau_ext (Nm).
     """
-    u_min, u_max, tau_min, tau_max, w_min, w_max = (float(v) for v in limits)
+    # plain floats in one call each (tolist): element by element costs microseconds against ruckig's one
+    u_min, u_max, tau_min, tau_max, w_min, w_max = limits.tolist()
+    theta0, omega0, tau0 = x0.tolist()
+    theta_f, omega_f, tau_f = finish.tolist()
     if not hasattr(_reused, "ruckig"):
         _reused.ruckig, _reused.input, _reused.trajectory = ruckig.Ruckig(1), ruckig.InputParameter(1), ruckig.Trajectory(1)
     inp, trajectory = _reused.input, _reused.trajectory
-    inp.current_position = [float(x0[0])]
-    inp.current_velocity = [float(x0[1])]
-    inp.current_acceleration = [k * (float(x0[2]) + c)]
-    inp.target_position = [float(finish[0])]
-    inp.target_velocity = [float(finish[1])]
-    inp.target_acceleration = [k * (float(finish[2]) + c)]
+    inp.current_position = [theta0]
+    inp.current_velocity = [omega0]
+    inp.current_acceleration = [k * (tau0 + c)]
+    inp.target_position = [theta_f]
+    inp.target_velocity = [omega_f]
+    inp.target_acceleration = [k * (tau_f + c)]
     inp.max_velocity = [w_max]
     inp.min_velocity = [w_min]
     inp.max_acceleration = [k * (tau_max + c)]
