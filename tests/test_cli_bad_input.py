@@ -219,3 +219,32 @@ def test_a_retarget_due_after_the_moves_last_sample_is_refused_before_the_stream
                   "--out", tmp_path / "out")
     assert err.startswith("axisrig: retarget at_s = 100.0: is at or after the move's last sample (")
     assert not list((tmp_path / "out").iterdir())   # nothing streamed, nothing recorded
+
+
+def test_a_path_that_passes_near_a_singularity_between_its_waypoints_is_refused(capsys, tmp_path):
+    """Issue 11, must-show 4. The example's workspace keeps 0.4 from any singularity, and a move between
+    two poses at rest hardly comes nearer one than its ends (along their straight joint line at most 0.003
+    nearer, over 6000 sampled pairs), so the path check had no case. Here the workspace's top reaches to
+    just below arm 1's stretched pose above (0.15, -0.45, 0); the plate passes (0.15, -0.475, 0) upward at
+    0.8 m/s under the thesis' limits and overshoots 20 mm towards that pose (to a distance of 0.13) before
+    it turns back down."""
+    import yaml
+
+    import robot as rb
+    from robot.robot_file import EXAMPLE_ROBOT, load_robot
+
+    data = yaml.safe_load(EXAMPLE_ROBOT.read_text())
+    data["workspace"].update(radius_m=0.3, y_top_m=-0.45, min_singularity_distance=0.2)
+    data["joint_limits"]["arm_min_rad"] = -1.6   # the top rim at r = 0.3 m needs arm 1 at -1.52 rad
+    robot_file = tmp_path / "robot.yaml"
+    robot_file.write_text(yaml.safe_dump(data))
+    waypoints = tmp_path / "up-and-back.yaml"
+    waypoints.write_text("points:\n  - {xyz: [0.15, -0.48, 0.0]}\n"
+                         "  - {xyz: [0.15, -0.475, 0.0], velocity: [0.0, 0.8, 0.0]}\n"
+                         "  - {xyz: [0.15, -0.48, 0.0]}\n")
+    ends = rb.singularity_distance(load_robot(robot_file), [[0.15, -0.48, 0.0], [0.15, -0.475, 0.0]])
+    assert min(ends) > 0.2   # the waypoints themselves are far enough
+    err = refused(capsys, "plan", "--robot", robot_file, "--waypoints", waypoints, "--u-max", "100",
+                  "--tau-max", "0.5")
+    assert "is near a singularity: the path at t = " in err
+    assert "< workspace.min_singularity_distance 0.2" in err
