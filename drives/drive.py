@@ -131,7 +131,7 @@ class Drive:
             return self._sdo_variable(parameter).raw
 
     def write(self, parameter: Parameter, value) -> None:
-        with self._sdo(f"write of {parameter.name}", parameter):
+        with self._sdo(f"write of {parameter.name}", parameter, value):
             self._sdo_variable(parameter).raw = value
 
     def read_at(self, index: int, subindex: int = 0):
@@ -145,7 +145,7 @@ class Drive:
         return obj if isinstance(obj, SdoVariable) else obj[parameter.subindex]
 
     @contextlib.contextmanager
-    def _sdo(self, what: str, parameter: Parameter | None = None):
+    def _sdo(self, what: str, parameter: Parameter | None = None, value=None):
         try:
             yield
         except SdoCommunicationError:
@@ -153,7 +153,7 @@ class Drive:
         except SdoAbortedError as error:
             name = parameter.name if parameter else what
             if error.code in _VALUE_ABORTS:
-                raise ParameterValueError(f"node {self.node_id} {name}", "value",
+                raise ParameterValueError(f"node {self.node_id} {name}", value,
                                           f"refused by the drive: {_VALUE_ABORTS[error.code]} (SDO abort 0x{error.code:08X})") from None
             raise SdoAbort(self.node_id, name, error.code, _ABORT_TEXT.get(error.code, "see CiA 301")) from None
 

@@ -39,3 +39,13 @@ def test_integer_and_access_checks(table):
     with pytest.raises(ParameterValueError, match="read-only"):
         table.find("statusword").check(0)
     assert table.find("max_torque").check("0x100") == 256
+
+
+def test_a_value_the_drive_refuses_is_named_with_the_value_written():
+    """The drive's SDO abort named the parameter and the word 'value' ('trace.sample_count = 'value'')."""
+    from drives_sim import sim_and_rig
+
+    with sim_and_rig("refused-value", node_ids=(1,)) as (_, rig):
+        with pytest.raises(ParameterValueError, match=r"node 1 trace.sample_count = 150000: refused by the drive: "
+                                                      r"value too high \(SDO abort 0x06090031\)"):
+            rig.drive(1).write_at(0x2300, 4, 150_000)
