@@ -10,6 +10,24 @@ for every drive, runs the bank once, then `end_cycle`; frames reach the drive
 through the `on_*` methods, and it sends through the `send(cob_id, data)` it was given.
 Positions and speeds are in encoder increments (0x6064 units) here; the bank
 works in rad at the arm.
+
+In CSP the cascade compares each reference with its measurement at one instant,
+as a drive's own loops do. The position loop runs at the cycle's start, so it
+takes the demand at that instant, the last cycle's target (a setpoint is the
+demand at the end of the cycle that takes it), against the position measured
+then. The measured speed is the encoder's difference over the last cycle, so the
+speed loop's reference is the demand's difference over that same cycle (the last
+setpoint's delta / 0.4 ms + 0x60B1). The torque offset of this cycle's setpoint
+is added over this cycle, the interval the host planned it for
+(drives/setpoints.py). An axis on its plan thus leaves both loops' errors zero,
+and the feedback acts only on what the feedforward misses: with the ideal plant's
+exact model, friction off and the torque passed through the current loop's exact
+inverse instead of led by its delay (an experiment: drives/ sends the lead), the
+thesis' 0.05 rad step followed to 0.012 mrad peak. The cycle-end target against the
+cycle-start position, and this cycle's demand speed against the last cycle's
+measured one, made the loops push by speed x 0.4 ms and acceleration x 0.4 ms on
+a perfect feedforward too (on the thesis step 0.84 mrad with friction off, more
+than the 0.43 with it: the push stood in for the friction).
 """
 from __future__ import annotations
 
@@ -146,7 +164,8 @@ class SimDrive:
         self.stream_setpoints = 0        # the host's count of this stream's setpoints, as the drive holds it
         self.target_inc = float(self.bank.st[self.axis, pl.H0 + pl.STEPS_PER_CYCLE - 1])
         self.start_target_inc = self.target_inc   # the demand at this cycle's start (the last cycle's target)
-        self.vel_ff_inc = 0.0
+        self.vel_ff_inc = 0.0            # the demand's speed over this cycle (inc/s)
+        self.start_vel_ff_inc = 0.0      # and over the last cycle: the window the measured speed covers
         self.tau_ff_nm = 0.0
         self.missed = 0
         self.ramp = None                 # (deceleration inc/s^2, state after the ramp)
@@ -626,16 +645,17 @@ class SimDrive:
     def _hold_here(self) -> None:
         """Target = position actual, no feedforward: a bumpless start of position control."""
         self.actuals()
-        self.target_inc = float(self.v[(0x6064, 0)])
+        self.target_inc = self.start_target_inc = float(self.v[(0x6064, 0)])
         self.v[(0x607A, 0)] = int(self.target_inc)
-        self.vel_ff_inc = 0.0
+        self.vel_ff_inc = self.start_vel_ff_inc = 0.0
         self.tau_ff_nm = 0.0
         self.fe_cycles = 0
 
     def _start_ramp(self, deceleration_index: int, after: str) -> None:
         self.actuals()
-        self.target_inc = float(self.v[(0x6064, 0)])
-        self.ramp_v = float(self.v[(0x606C, 0)])
+        # the demand restarts at the axis as measured, position and speed: no jump for either loop
+        self.target_inc = self.start_target_inc = float(self.v[(0x6064, 0)])
+        self.ramp_v = self.vel_ff_inc = self.start_vel_ff_inc = float(self.v[(0x606C, 0)])
         self.ramp = (float(self.v[(deceleration_index, 0)]), after)
 
     def _update_statusword(self) -> None:
@@ -652,8 +672,10 @@ class SimDrive:
 
     # ------------------------------------------------------------------ the drive cycle
     def begin_cycle(self) -> list[float]:
-        """Decide this cycle's demand: the bank's command row (C_ACTIVE .. C_FROZEN)."""
+        """Decide this cycle's demand: the bank's command row (C_ACTIVE .. C_FROZEN); the
+        instants each loop takes its reference at: the module doc."""
         self.start_target_inc = self.target_inc
+        self.start_vel_ff_inc = self.vel_ff_inc
         frozen = 1.0 if "encoder" in self.injected else 0.0
         tmax = self._tmax = self.v[(0x6072, 0)] * self.rated_torque_nm / 1000.0
         state = self.state
@@ -668,7 +690,8 @@ class SimDrive:
         if self.state not in _POWERED:                 # (a ramp may just have ended in power off)
             return [1.0, pl.OFF, 0.0, 0.0, 0.0, 0.0, tmax, frozen]
         inc = self.inc_per_rad
-        return [1.0, pl.POSITION, self.target_inc / inc, self.vel_ff_inc / inc, self.tau_ff_nm, 0.0, tmax, frozen]
+        return [1.0, pl.POSITION, self.start_target_inc / inc, self.start_vel_ff_inc / inc, self.tau_ff_nm, 0.0, tmax,
+                frozen]
 
     def _csp_step(self) -> None:
         stream = self.v[(0x2200, 3)]

@@ -44,7 +44,8 @@ N_STATE = 11
 (P_I, P_GEAR, P_TEXT, P_GRAV, P_GANG, P_COUL, P_RIP, P_RIPK, P_VISC, P_KT, P_KVP, P_KVS, P_TNS, P_INC,
  P_NA, P_NPB, P_NTB, P_BRAKE, P_A11, P_A12, P_A21, P_A22, P_B1, P_B2, P_C1, P_C2) = range(26)
 N_PARAM = 26
-# command columns
+# command columns; C_TARGET is the demand at the cycle's start and C_VFF its speed over the last
+# cycle, the instants the loops measure position and speed at (sim_bus.drive.SimDrive.begin_cycle)
 C_ACTIVE, C_MODE, C_TARGET, C_VFF, C_TFF, C_TCMD, C_TMAX, C_FROZEN = range(8)
 N_CMD = 8
 # output columns, one row per plant step

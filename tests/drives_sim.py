@@ -6,6 +6,7 @@ import dataclasses
 import itertools
 import os
 
+import numpy as np
 from sim_bus import SimRig
 
 from axisrig.drives_cmd import IN_PROCESS_SIM_TIMEOUTS
@@ -34,6 +35,14 @@ def sim_and_rig(name: str, node_ids=(1, 2, 3, 4), sim_config=None, config=None, 
     with SimRig(channel=channel, node_ids=list(node_ids), config=sim_config, lockstep=True) as sim:
         with Rig.open(config) as rig:
             yield sim, rig
+
+
+def true_friction_map(plant, theta_rad=np.linspace(-0.1, 0.1, 53), speeds_rad_s=(-0.76, -0.076, 0.076, 0.76)) -> dict:
+    """The model file's `friction` (drives/feedforward.py) an exact identification of the simulated axis
+    finds: the motor torque a constant-speed run needs, friction against the motion less tau_ext."""
+    tau = [(np.sign(w) * plant.coulomb(theta_rad) + plant.viscous_nm_per_rad_s * w - plant.tau_ext(theta_rad)).tolist()
+           for w in speeds_rad_s]
+    return {"theta_rad": theta_rad.tolist(), "speeds_rad_s": list(speeds_rad_s), "tau_nm": tau}
 
 
 def at_progress(count, action):

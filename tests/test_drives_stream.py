@@ -1,11 +1,15 @@
 """Streaming to the simulated rig in lockstep (issue 4, Must show 1 and 2)."""
+import dataclasses
+
 import numpy as np
 import pytest
+import yaml
 
 from drives.stream import OffTarget, StreamOptions
 from drives.trajectory_file import join
 from planner import State, plan
-from tests.drives_sim import sim_and_rig
+from sim_bus import AxisPlant
+from tests.drives_sim import sim_and_rig, true_friction_map
 
 QUIET = dict(log=lambda line: None)
 
@@ -14,13 +18,19 @@ def planned(axis, start, finish):
     return plan(State(start), State(finish), axis.planner_limits, axis.model)
 
 
-def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_tenth():
+def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_tenth(tmp_path):
     """Thesis 2.3: with the torque fed forward the loops have little left to correct.
 
     The thesis' 0.05 rad rest-to-rest step (u 100 Nm/s, tau 0.5 Nm, omega 2 rad/s) on the
-    default plant (I = 0.22 kg m^2, gear 33, friction the planner does not know).
+    default plant (I = 0.22 kg m^2, gear 33), its friction fed forward as the axis' model file
+    maps it (thesis 4.4; the map an exact identification finds). The planned torque alone leaves
+    the loops the 0.05 Nm of Coulomb friction: 1.03 mrad measured (11 %); the drive's loops do not
+    push the axis ahead by themselves (sim_bus/drive.py).
     """
     with sim_and_rig("ff", node_ids=(1,)) as (sim, rig):
+        model_file = tmp_path / "axis1.yaml"
+        model_file.write_text(yaml.safe_dump({"friction": true_friction_map(AxisPlant())}))
+        rig.config = dataclasses.replace(rig.config, axes=(dataclasses.replace(rig.config.axis(1), model_file=model_file),))
         axis = rig.config.axis(1)
         there, back = planned(axis, 0.0, 0.05), planned(axis, 0.05, 0.0)
         with_ff = rig.stream({1: there}, StreamOptions(settle_s=1.0, **QUIET))
@@ -35,7 +45,7 @@ def test_feedforward_cuts_the_peak_following_error_of_the_thesis_step_below_a_te
         final = result.axes[1]
         assert abs(final.final_actual_increments - final.final_target_increments) <= 1
     assert without.max_following_error_rad > 5e-3                        # 9.37 mrad measured
-    assert with_ff.max_following_error_rad <= 0.1 * without.max_following_error_rad   # 0.43 mrad measured
+    assert with_ff.max_following_error_rad <= 0.1 * without.max_following_error_rad   # 0.52 mrad measured
     trace = with_ff.axes[1].trace
     assert trace["position_rad"][-1] == pytest.approx(0.05, abs=2 * np.pi / (65536 * 33))
 
