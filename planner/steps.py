@@ -13,17 +13,33 @@ forward in the reversed frame is a backward step of the real axis). The
 backward path from the finish is the forward policy in a reversed frame.
 
 Varying dynamics. k = G/I and c = tau_ext come from a table over theta (one
-entry when constant). A real step is then one classical Runge-Kutta step of
+entry when constant). A real step is then a classical Runge-Kutta step of
 theta'' = k(theta) (tau + c(theta)) with tau = tau_k + u t exactly (`rk4_step`):
 fourth order, so the planned controls run through the continuous dynamics end
-where the planner says (on the gravity example 3e-8 rad and 9e-6 rad/s after
-143 samples; holding the parameters of each step's start, first order, missed by
-0.6 mrad and 0.16 rad/s, holding those of its midpoint, second order, by 1e-5 rad
-and 1e-3 rad/s). For constant k and c the step is the exact ZOH (the triple
-integrator's solution is a cubic, which RK4 integrates exactly), so patches stay
-exact where the axis is linear. A backward step solves for the start whose
-forward step ends on the given state (a few fixed-point corrections), so that a
-backward path re-simulated forward is reproduced.
+where the planner says (on the gravity example within 8e-8 rad and 3e-6 rad/s
+after 142 samples; holding the parameters of each step's start, first order,
+missed by 0.6 mrad and 0.16 rad/s, holding those of its midpoint, second order,
+by 1e-5 rad and 1e-3 rad/s). Fourth order needs k to change little within a
+step, and a short move across a steep table (a 3x inertia change within a
+millimetre, bench plan's varying group) changes it by up to 45 % in one step:
+one Runge-Kutta step there ended a 7-sample move 8e-3 rad/s off the continuous
+dynamics. So a step whose estimated velocity error passes STEP_ERROR is taken in
+substeps, as many as bring the estimate within it (the error falls as
+substeps^-4), blended between two whole counts so that the step stays a
+continuous function of the state. The estimate is the leading term, first order
+in dk/dtheta: the acceleration k (tau + c) gains k' (k u t^3 / 6) (u t), a t^4
+term that Simpson's rule (the velocity update of RK4) misses by h^5 / 120 of its
+coefficient, k' k u^2 h^5 / 720, taken 8 times as measured over the bench's
+steps (the terms of second order in k'). Where k varies slowly no step is
+divided (the gravity example's largest estimate is 1e-7), so its plans are
+unchanged; substeps rather than a shorter h keep the grid the drives sample on.
+A corner of a table model (its points) is resolved only as far as this estimate
+divides the step there: on bench's steep cases such steps err by up to 2e-5
+rad/s. For constant k and c the step is the exact ZOH (the triple integrator's
+solution is a cubic, which RK4 integrates exactly), so patches stay exact where
+the axis is linear. A backward step solves for the start whose forward step ends
+on the given state (a few fixed-point corrections), so that a backward path
+re-simulated forward is reproduced.
 """
 from __future__ import annotations
 
@@ -74,12 +90,18 @@ def frame_k_c(theta_f, m, theta0, dtheta, k_table, c_table):
     return k, m * c
 
 
-@njit(cache=True)
-def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
-    """One Runge-Kutta step over dt of the axis seen in frame m (m = 1: real), u held, tau exact.
+# The velocity error (rad/s) one Runge-Kutta step may make against the continuous dynamics, by the
+# estimate of `_rk4`: a step estimated above it is taken in substeps (`rk4_step`). Over the ~1000
+# samples of a long move that keeps the end within 1e-4 rad/s of the continuous dynamics' (issue 13).
+STEP_ERROR = 1e-7
+# The most substeps one step takes: bounds a step's cost on a table steeper than any axis.
+MAX_SUBSTEPS = 64
 
-    Varying dynamics (module docstring); equal to `zoh_step` when k and c are constant.
-    """
+
+@njit(cache=True, inline="always")
+def _rk4(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
+    """One classical Runge-Kutta step over dt in frame m, u held, tau exact, and the estimate of
+    its velocity error (rad/s): 8 |dk/dtheta| k u^2 dt^5 / 720 (module docstring)."""
     half = 0.5 * dt
     k1, c1 = frame_k_c(theta, m, theta0, dtheta, k_table, c_table)
     a1 = k1 * (tau + c1)
@@ -92,11 +114,48 @@ def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
     k3, c3 = frame_k_c(theta3, m, theta0, dtheta, k_table, c_table)
     a3 = k3 * (tau + u * half + c3)
     omega4 = omega + dt * a3
-    k4, c4 = frame_k_c(theta + dt * omega3, m, theta0, dtheta, k_table, c_table)
+    moved = dt * omega3
+    k4, c4 = frame_k_c(theta + moved, m, theta0, dtheta, k_table, c_table)
     a4 = k4 * (tau + u * dt + c4)
+    slope = abs((k4 - k1) / moved) if moved != 0.0 else 0.0   # dk/dtheta over the step (a secant)
+    dt2 = dt * dt
+    error = slope * max(k1, k4) * u * u * dt2 * dt2 * dt / 90.0
     return (theta + dt * (omega + 2.0 * omega2 + 2.0 * omega3 + omega4) / 6.0,
             omega + dt * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0,
-            tau + u * dt)
+            tau + u * dt, error)
+
+
+@njit(cache=True)
+def _substeps(theta, omega, tau, u, dt, count, m, theta0, dtheta, k_table, c_table):
+    """(theta, omega) after count Runge-Kutta steps of dt / count."""
+    small = dt / count
+    for i in range(count):
+        theta, omega, _, _ = _rk4(theta, omega, tau + u * small * i, u, small, m, theta0, dtheta, k_table, c_table)
+    return theta, omega
+
+
+@njit(cache=True)
+def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
+    """One step over dt of the axis seen in frame m (m = 1: real), u held, tau exact: Runge-Kutta
+    in as many substeps as keep its velocity error within STEP_ERROR (module docstring).
+
+    Varying dynamics; equal to `zoh_step` when k and c are constant (one step, exact).
+    """
+    theta1, omega1, tau1, error = _rk4(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table)
+    if error <= STEP_ERROR:
+        return theta1, omega1, tau1
+    # the error falls as count^-4. Between two whole counts the step is blended, so that it stays
+    # continuous in the state: the end's Newton corrections and a backward step's fixed point need that
+    wanted = min((error / STEP_ERROR) ** 0.25, float(MAX_SUBSTEPS))
+    count = int(wanted)
+    share = wanted - count
+    if count > 1:
+        theta1, omega1 = _substeps(theta, omega, tau, u, dt, count, m, theta0, dtheta, k_table, c_table)
+    if share > 0.0:
+        theta2, omega2 = _substeps(theta, omega, tau, u, dt, count + 1, m, theta0, dtheta, k_table, c_table)
+        theta1 += share * (theta2 - theta1)
+        omega1 += share * (omega2 - omega1)
+    return theta1, omega1, tau1
 
 
 @njit(cache=True, inline="always")
