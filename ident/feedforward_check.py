@@ -10,7 +10,14 @@ identified model (so the move is one the real axes can follow). It is streamed
 - `identified`: through the rig file DIR/rig.yaml writes (each axis' model file:
   identified inertia, friction map, current-loop lead; drives/feedforward.py).
 
-Same motion, so the peak following errors differ only by the feedforward.
+Same motion from the same state, so the peak following errors differ only by
+the feedforward: each stream starts from a freshly enabled drive (target = the
+position actual, the speed loop's integral empty). Otherwise a run inherits what
+the last one left: an axis held against Coulomb friction stands still with its
+integral anywhere within +-Coulomb (0.075 Nm on the simulated rig), which the
+next stream's first milliseconds carry as an unplanned torque (axis 4 of the
+simulated IRB 340, 0.028 kg m^2: about 0.4 mrad of following error, more than the
+identified feedforward leaves).
 """
 from __future__ import annotations
 
@@ -84,6 +91,8 @@ def check_move(rig, identified_config, start_rad: float, to_rad: float) -> dict:
     for name, config, trajectories, feedforward in (("none", rig.config, plans, False),
                                                    ("default", rig.config, default, True),
                                                    ("identified", identified_config, plans, True)):
+        for node in nodes:         # the stream enables it again (the brake holds it meanwhile)
+            rig.drive(node).disable()
         with _config(rig, config):
             result = rig.stream(trajectories, StreamOptions(feedforward=feedforward,
                                                             model_feedforward=name == "identified",

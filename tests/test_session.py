@@ -116,6 +116,47 @@ def test_identified_feedforward_halves_the_default_models_following_error(resume
     assert "Identified / default" in (resumed[1] / "report.md").read_text()
 
 
+def _true_model_file(path, plant, gear: float) -> str:
+    """The axis-model file an exact identification of the simulated axis would write: its inertia,
+    current loop K (s + z) / ((s + p1)(s + p2)) and friction map (what a constant-speed run needs)."""
+    from tests.drives_sim import true_friction_map
+
+    k, z = plant.current_gain_per_s, plant.current_zero_rad_s
+    p1, p2 = plant.current_pole_1_rad_s, plant.current_pole_2_rad_s
+    path.write_text(yaml.safe_dump({
+        "inertia": plant.inertia_kg_m2, "gear": gear, "h": 4e-4,
+        "current_loop": {"num": [k, k * z], "den": [1.0, p1 + p2, p1 * p2]}, "friction": true_friction_map(plant)}))
+    return path.name
+
+
+def test_the_true_model_fed_forward_on_the_four_axes_halves_the_default_and_is_a_tenth_of_none(tmp_path):
+    """Must-show 2 on every axis of the default simulated rig, the light axis 4 (0.028 kg m^2) too,
+    with the model an exact identification finds: what the feedforward and the drive's loops can do.
+    The check move's peaks, per axis and over all four: 0.71 mrad (axis 4) against 2.46 and 10.1,
+    28.9 % and 7.0 % measured (53.9 % and 12.2 % while the drive's loops compared the cycle-end
+    target with the cycle-start position and each run inherited the last one's speed-loop integral)."""
+    import dataclasses
+
+    from tests.drives_sim import sim_and_rig
+
+    from ident.feedforward_check import check_move
+    from sim_bus.config import REALISTIC_WINDOW_INCREMENTS
+
+    plants = rig_config(None).axes
+    rig_file = tmp_path / "rig.yaml"
+    rig_file.write_text(yaml.safe_dump({"axes": [
+        {"node_id": n, "model_file": _true_model_file(tmp_path / f"axis{n}.yaml", plants[n], 33.0)} for n in plants]}))
+    with sim_and_rig("session-true-model", sim_config={"profile": "realistic"},
+                     in_position_window_increments=REALISTIC_WINDOW_INCREMENTS) as (_, rig):
+        identified = dataclasses.replace(load_config(rig_file), bus=rig.config.bus, timeouts=rig.config.timeouts)
+        check = session.check_summary(check_move(rig, identified, 0.0, 0.05))
+    assert check["identified_over_default"] <= 0.5
+    assert check["identified_over_none"] <= 0.1
+    peaks = check["per_axis"]
+    for node in ("1", "2", "3", "4"):
+        assert peaks["identified"][node] <= 0.5 * peaks["default"][node]
+
+
 def test_the_written_rig_file_is_the_input_with_the_axis_on_its_model(resumed):
     result, out, _ = resumed
     written = yaml.safe_load((out / "rig.yaml").read_text())
