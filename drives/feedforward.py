@@ -4,7 +4,13 @@ The planner's trajectory carries the rigid-body torque (inertia and tau_ext of
 the axis model). On top of it the drive gets the friction the axis loses at
 the planned angle and speed, from the friction map of the axis-model file, and
 the sum is sent ahead by the current loop's low-frequency delay, from the
-identified current loop (else the drive's own ICTRL_MODEL).
+identified current loop (else the drive's own ICTRL_MODEL). That delay is the
+whole shift: the drive adds each setpoint's torque over the cycle it was planned
+for, and its loops compare reference and measurement at one instant
+(PROTOCOL.md), so nothing else moves the torque against the motion (check move
+on the simulated axis 1, noise off: the peak is least near the identified
+1.88 ms, 0.31 mrad; 0.40 at 1.7 ms, 0.41 at 2.2 ms). What the lead leaves is the
+current loop's shape beyond a delay (its slow pole).
 
 The friction map (the model file's ``friction``) is the motor torque (Nm) a
 constant-speed run needed per angle bin, at one or more arm speeds::
