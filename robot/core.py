@@ -62,14 +62,14 @@ def matvec3(m, v):
 
 
 @njit(cache=True)
-def elbow(par, i, th):
-    """Rows: E_i, dE_i/dtheta_i, d2E_i/dtheta_i^2 (m, m/rad, m/rad^2) of arm i at joint angle th."""
+def elbow(par, i, th, e):
+    """Fill e's rows: E_i, dE_i/dtheta_i, d2E_i/dtheta_i^2 (m, m/rad, m/rad^2) of arm i at joint angle th
+    (into the caller's array: the dynamics run per sample, and small arrays cost more than the arithmetic)."""
     psi = th + par[BETA]
     c = math.cos(psi)
     s = math.sin(psi)
     r1 = par[R1]
     d = DIRECTIONS[i]
-    e = np.empty((3, 3))
     e[0, 0] = (par[R0] + r1 * c) * d[0]
     e[0, 1] = -r1 * s
     e[0, 2] = (par[R0] + r1 * c) * d[2]
@@ -79,7 +79,6 @@ def elbow(par, i, th):
     e[2, 0] = -r1 * c * d[0]
     e[2, 1] = r1 * s
     e[2, 2] = -r1 * c * d[2]
-    return e
 
 
 @njit(cache=True)
@@ -122,20 +121,27 @@ def fk_point(par, theta, p):
     """The plate position p (m) as the lower of the two intersections of the three spheres
     of radius r2 about the elbows moved in by r3; returns the status."""
     r2, r3 = par[R2], par[R3]
-    c = np.empty((3, 3))
+    work = np.empty((9, 3))    # rows: the three sphere centres, an elbow (3 rows), ex, ey, ez
+    c, e, ex, ey, ez = work[0:3], work[3:6], work[6], work[7], work[8]
     for i in range(3):
-        e = elbow(par, i, theta[i])
+        elbow(par, i, theta[i], e)
         for k in range(3):
             c[i, k] = e[0, k] - r3 * DIRECTIONS[i, k]
-    ex = c[1] - c[0]
+    for k in range(3):
+        ex[k] = c[1, k] - c[0, k]
     dist = math.sqrt(dot3(ex, ex))
-    ex = ex / dist
-    t = c[2] - c[0]
-    a = dot3(ex, t)
-    ey = t - a * ex
+    for k in range(3):
+        ex[k] = ex[k] / dist
+        ey[k] = c[2, k] - c[0, k]        # t, the third centre from the first
+    a = dot3(ex, ey)
+    for k in range(3):
+        ey[k] = ey[k] - a * ex[k]
     j = math.sqrt(dot3(ey, ey))
-    ey = ey / j
-    ez = np.array([ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2], ex[0] * ey[1] - ex[1] * ey[0]])
+    for k in range(3):
+        ey[k] = ey[k] / j
+    ez[0] = ex[1] * ey[2] - ex[2] * ey[1]
+    ez[1] = ex[2] * ey[0] - ex[0] * ey[2]
+    ez[2] = ex[0] * ey[1] - ex[1] * ey[0]
     u = 0.5 * dist
     v = (a * a + j * j - 2.0 * a * u) / (2.0 * j)
     w2 = r2 * r2 - u * u - v * v
@@ -164,7 +170,10 @@ def inverse3(a):
     inv[2, 1] = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
     inv[2, 2] = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
     det = a[0, 0] * inv[0, 0] + a[0, 1] * inv[1, 0] + a[0, 2] * inv[2, 0]
-    return inv / det
+    for r in range(3):
+        for c in range(3):
+            inv[r, c] = inv[r, c] / det
+    return inv
 
 
 @njit(cache=True)
@@ -174,8 +183,8 @@ def constraint(par, theta, p):
     b = np.empty(3)
     elbows = np.empty((3, 3, 3))
     for i in range(3):
-        e = elbow(par, i, theta[i])
-        elbows[i] = e
+        e = elbows[i]
+        elbow(par, i, theta[i], e)
         for k in range(3):
             a[i, k] = p[k] + par[R3] * DIRECTIONS[i, k] - e[0, k]
         b[i] = dot3(a[i], e[1])
@@ -270,39 +279,67 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
     pd = matvec3(jp, thd)
     c = np.empty(3)
     for i in range(3):
-        ld = pd - elbows[i, 1] * thd[i]
-        c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - dot3(ld, ld)
+        # |L_i'|^2 with L_i' = p' - E_i' theta_i', element by element (no temporaries: this runs per sample)
+        ld2 = 0.0
+        for r in range(3):
+            ld = pd[r] - elbows[i, 1, r] * thd[i]
+            ld2 += ld * ld
+        c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - ld2
     ap = matvec3(a_inv, c)
     _add_point(m_mat, bias, grav, par[PL_M], jp, ap, g, True)
     frac = par[LA_C]
     rod_rotation = par[LA_I] / (par[R2] * par[R2])
+    jac = np.empty((3, 3))      # one point's J and a, refilled per point
+    acc = np.empty(3)
     for i in range(3):
-        jel = np.zeros((3, 3))
-        jel[:, i] = elbows[i, 1]
-        ael = elbows[i, 2] * (thd[i] * thd[i])
-        _add_point(m_mat, bias, grav, par[LA_M], frac * jp + (1.0 - frac) * jel, frac * ap + (1.0 - frac) * ael, g, True)
-        _add_point(m_mat, bias, grav, rod_rotation, jp - jel, ap - ael, g, False)
+        # the elbow's J has one column, E_i' in column i; its a = E_i'' theta_i'^2
+        rate2 = thd[i] * thd[i]
+        for r in range(3):
+            for col in range(3):
+                jac[r, col] = frac * jp[r, col] + (1.0 - frac) * (elbows[i, 1, r] if col == i else 0.0)
+            acc[r] = frac * ap[r] + (1.0 - frac) * (elbows[i, 2, r] * rate2)
+        _add_point(m_mat, bias, grav, par[LA_M], jac, acc, g, True)
+        for r in range(3):
+            for col in range(3):
+                jac[r, col] = jp[r, col] - (elbows[i, 1, r] if col == i else 0.0)
+            acc[r] = ap[r] - elbows[i, 2, r] * rate2
+        _add_point(m_mat, bias, grav, rod_rotation, jac, acc, g, False)
         m_mat[i, i] += par[UA_I]
         arm_lift = -par[UA_M] * g * par[UA_LC] * math.cos(theta[i] + par[UA_GAMMA])   # dV/dtheta_i
         bias[i] += arm_lift
         grav[i] += arm_lift
     # telescopic middle axis along n = (p - U) / l_m
-    dvec = p.copy()
-    dvec[1] -= par[TOP_Y]
-    length = math.sqrt(dot3(dvec, dvec))
-    n = dvec / length
+    n = np.empty(3)
+    n[0], n[1], n[2] = p[0], p[1] - par[TOP_Y], p[2]
+    length = math.sqrt(dot3(n, n))
+    for r in range(3):
+        n[r] = n[r] / length
     proj = np.empty((3, 3))
     for r in range(3):
-        for c in range(3):
-            proj[r, c] = ((1.0 if r == c else 0.0) - n[r] * n[c]) / length
+        for col in range(3):
+            proj[r, col] = ((1.0 if r == col else 0.0) - n[r] * n[col]) / length
     jn = np.empty((3, 3))
-    for c in range(3):
-        jn[:, c] = matvec3(proj, jp[:, c])
+    for col in range(3):
+        for r in range(3):
+            jn[r, col] = proj[r, 0] * jp[0, col] + proj[r, 1] * jp[1, col] + proj[r, 2] * jp[2, col]
     ld = dot3(n, pd)
-    nd = (pd - ld * n) / length
-    an = matvec3(proj, ap) - (dot3(nd, pd) * n + 2.0 * ld * nd) / length
-    _add_point(m_mat, bias, grav, par[MT_M], par[MT_L] * jn, par[MT_L] * an, g, True)
-    _add_point(m_mat, bias, grav, par[MB_M], jp - par[MB_L] * jn, ap - par[MB_L] * an, g, True)
+    nd = np.empty(3)
+    for r in range(3):
+        nd[r] = (pd[r] - ld * n[r]) / length
+    nd_pd = dot3(nd, pd)
+    an = matvec3(proj, ap)
+    for r in range(3):
+        an[r] = an[r] - (nd_pd * n[r] + 2.0 * ld * nd[r]) / length
+    for r in range(3):
+        for col in range(3):
+            jac[r, col] = par[MT_L] * jn[r, col]
+        acc[r] = par[MT_L] * an[r]
+    _add_point(m_mat, bias, grav, par[MT_M], jac, acc, g, True)
+    for r in range(3):
+        for col in range(3):
+            jac[r, col] = jp[r, col] - par[MB_L] * jn[r, col]
+        acc[r] = ap[r] - par[MB_L] * an[r]
+    _add_point(m_mat, bias, grav, par[MB_M], jac, acc, g, True)
     _add_point(m_mat, bias, grav, par[MT_I] + par[MB_I], jn, an, g, False)
     m_mat[3, 3] = par[ROT_I]
     return FK_OK
@@ -362,3 +399,20 @@ def mass_bias_many(par, q, qd):
     for k in range(n):
         mass_bias(par, q[k], qd[k], m_mat[k], bias[k], grav[k])
     return m_mat, bias, grav
+
+
+@njit(cache=True)
+def inertia_gravity_many(par, q):
+    """(diag M(q), gravity(q)) (n, 4) at joints q (n, 4) at rest: each axis' own inertia (kg m^2) and the
+    torque (N m) that holds the robot still, arm side; one pass of `mass_bias` per sample."""
+    n = q.shape[0]
+    inertia = np.empty((n, 4))
+    grav = np.empty((n, 4))
+    m_mat = np.empty((4, 4))
+    bias = np.empty(4)
+    at_rest = np.zeros(4)
+    for k in range(n):
+        mass_bias(par, q[k], at_rest, m_mat, bias, grav[k])
+        for i in range(4):
+            inertia[k, i] = m_mat[i, i]
+    return inertia, grav
