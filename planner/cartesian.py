@@ -22,7 +22,10 @@ re-simulation through I_i(q_k), tau_ext,i(q_k) ends within
 TRUE_MODEL_TOLERANCE (each round shrinks the error about a hundredfold; four
 or five rounds). The correction also touches the samples where the slowest
 axis is at its limit, so the axes are planned within limits drawn in by
-TRUE_MODEL_MARGINS (the first that keeps the true limits is taken). The
+TRUE_MODEL_MARGINS: all by the first; an axis that breaks a limit under
+the true model is planned again with the next (the others keep their
+margin, their least count and their search), until every axis keeps its
+limits. The
 result says whether the true model keeps every limit and ends on the target
 (`feasible`), how far the plate ends from its target, and its largest
 distance from the straight Cartesian segment (mm); a plate that leaves the
@@ -42,7 +45,8 @@ from robot import core as rb_core
 from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State, validate_limits
 from planner.steps import zoh_step
-from planner.synchronised import AxisMove, SynchronisedMove, synchronise
+from planner.fixed_count import AxisCounts
+from planner.synchronised import AxisMove, SynchronisedMove, synchronise, time_synchronised
 from planner.trajectory import Trajectory, check_limits
 
 # Fractions of the joint-space line at which the robot's I_i and tau_ext,i are evaluated.
@@ -52,10 +56,12 @@ TRUE_MODEL_ROUNDS = 6
 # Joint end error (rad, rad/s, Nm) under the true model below which the move is on its target
 # (1e-8 rad puts the plate within about 1e-8 m of its target).
 TRUE_MODEL_TOLERANCE = 1e-8
-# The axes are planned within their limits drawn in by each of these in turn, until the controls
-# corrected onto the true model keep the true limits (the correction spreads over every sample,
-# also those where the time-optimal axis is at its limit).
+# The axes are planned within their limits drawn in by the first of these, an axis again by the next
+# where its controls corrected onto the true model break a true limit (the correction spreads over
+# every sample, also those where the time-optimal axis is at its limit).
 TRUE_MODEL_MARGINS = (2e-3, 1e-2, 3e-2, 1e-1)
+# Relative violation of a limit under the true model that still keeps it (rounding).
+LIMIT_TOLERANCE = 1e-9
 # Plate end error (m) the issue asks for.
 PLATE_TOLERANCE = 1e-6
 # Limits of every robot axis unless given (motor side; the large case of DESIGN.md's table).
@@ -103,10 +109,11 @@ class CartesianMove:
     k_ranges: list[tuple[float, float]]
     tau_ext_ranges: list[tuple[float, float]]
     limits: list[Limits] = field(default_factory=list)
+    limit_violations: list[float] = field(default_factory=list)   # each axis' largest, under the true model
 
     @property
     def feasible(self) -> bool:
-        return self.true_limit_violation <= 1e-9 and self.plate_error_m <= PLATE_TOLERANCE
+        return self.true_limit_violation <= LIMIT_TOLERANCE and self.plate_error_m <= PLATE_TOLERANCE
 
     @property
     def synchronized(self) -> bool:
@@ -171,14 +178,35 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
         return (gear / np.column_stack([np.interp(s, s_grid, inertia[:, i]) for i in range(4)]),
                 np.column_stack([np.interp(s, s_grid, tau_ext[:, i]) for i in range(4)]))
 
-    for margin in TRUE_MODEL_MARGINS:
+    margins = [0] * 4        # each axis' index into TRUE_MODEL_MARGINS
+    kept = {}                # (axis, margin index): its AxisCounts and time-optimal trajectory
+    while True:
         # an axis of constant dynamics needs no correction, and no margin for it
-        planned = [replace(a, limits=shrunk(a.limits, margin)) if a.model.varying else a for a in axes]
-        move, parameters = onto_true_model(robot, synchronise(planned, mode, along), planned, gear, h)
+        planned = [replace(a, limits=shrunk(a.limits, TRUE_MODEL_MARGINS[m])) if a.model.varying else a
+                   for a, m in zip(axes, margins)]
+        move = (_time_synchronised(planned, margins, kept) if mode == "time" else synchronise(planned, mode, along))
+        move, parameters = onto_true_model(robot, move, planned, gear, h)
         result = checked(robot, move, parameters, axes, (start, finish), limits, time.perf_counter() - began)
         if result.feasible:
-            break
-    return result
+            return result
+        # the next margin for the varying axes that broke a limit (for all of them where none did: the end missed)
+        broken = [i for i, v in enumerate(result.limit_violations) if v > LIMIT_TOLERANCE and axes[i].model.varying]
+        broken = broken or [i for i, a in enumerate(axes) if a.model.varying]
+        if not broken or any(margins[i] + 1 == len(TRUE_MODEL_MARGINS) for i in broken):
+            return result
+        for i in broken:
+            margins[i] += 1
+
+
+def _time_synchronised(planned: list[AxisMove], margins: list[int], kept: dict) -> SynchronisedMove:
+    """`synchronised.time_synchronised` of the planned axes, each axis' counts and least trajectory kept per
+    margin: an axis whose margin is the same as in the last pass is not planned again."""
+    for i, (axis, margin) in enumerate(zip(planned, margins)):
+        if (i, margin) not in kept:
+            counts = AxisCounts(axis.start, axis.finish, axis.limits, axis.model)
+            kept[i, margin] = counts, counts.least()
+    counts, optima = zip(*(kept[i, margin] for i, margin in enumerate(margins)))
+    return time_synchronised(list(counts), [t.samples for t in optima], list(optima))
 
 
 def shrunk(limits: Limits, margin: float) -> Limits:
@@ -220,41 +248,84 @@ def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, ge
 
 def axis_parameters(robot: rb.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(I_i, tau_ext,i) (n, 4) at joints q (n, 4): `robot.axis_inertia` and `robot.axis_tau_ext` from one
-    pass of the compiled mass matrix and gravity (the planner's hot loop calls it every round)."""
-    m_mat, _, gravity = rb_core.mass_bias_many(robot.params, np.ascontiguousarray(q, dtype=float), np.zeros_like(q))
-    return np.diagonal(m_mat, axis1=1, axis2=2), -gravity / np.asarray(robot.gear_array, dtype=float)
-
-
-def _true_parameters(robot: rb.Robot, trajectories: list[Trajectory], gear: np.ndarray):
-    """(q (N + 1, 4), k (N + 1, 4), c (N + 1, 4)): joints and the true G/I, tau_ext at every sample."""
-    q = np.column_stack([t.theta for t in trajectories])
-    inertia, tau_ext = axis_parameters(robot, q)
-    return q, gear / inertia, tau_ext
+    pass of the compiled mass matrix and gravity."""
+    inertia, gravity = rb_core.inertia_gravity_many(robot.params, np.ascontiguousarray(q, dtype=float))
+    return inertia, -gravity / np.asarray(robot.gear_array, dtype=float)
 
 
 def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h):
     """(the move with every axis' controls corrected until its re-simulation under I_i(q_k), tau_ext,i(q_k) ends
-    on its finish, (q, k, c) of `_true_parameters` at its samples) (module docstring); each round evaluates the
-    robot at the joints the last one visited."""
+    on its finish, (q, k, c) (N + 1, 4): the joints and the true G/I, tau_ext at its samples) (module docstring).
+
+    The rounds run in one compiled call (`_true_model_rounds`); each evaluates the robot at the joints the
+    last one visited.
+    """
+    x0 = np.array([a.start.as_array() for a in axes])
+    finish = np.array([a.finish.as_array() for a in axes])
+    u = np.array([t.u[:-1] for t in move.trajectories])
+    theta = np.column_stack([t.theta for t in move.trajectories])
+    corrected, states, k_used, c_used, k, c = _true_model_rounds(
+        robot.params, np.asarray(gear, dtype=float), x0, finish, u, theta, h, TRUE_MODEL_ROUNDS, TRUE_MODEL_TOLERANCE)
     trajectories = move.trajectories
-    for _ in range(TRUE_MODEL_ROUNDS):
-        parameters = _true_parameters(robot, trajectories, gear)
-        _, k, c = parameters
-        if _true_end_error(trajectories, axes, k, c, h) <= TRUE_MODEL_TOLERANCE:
-            break
-        trajectories = [_corrected(t, a, h, k[:, i], c[:, i]) for i, (t, a) in enumerate(zip(trajectories, axes))]
-        parameters = None
-    if parameters is None:      # the rounds ran out: the parameters where the last correction went
-        parameters = _true_parameters(robot, trajectories, gear)
-    return SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked), parameters
+    if corrected:
+        trajectories = [Trajectory(t=t.t, theta=states[i, :, 0], omega=states[i, :, 1], tau=states[i, :, 2],
+                                   u=np.append(u[i], 0.0), h=h, patch_index=t.patch_index, k=k_used[:, i],
+                                   c=c_used[:, i]) for i, t in enumerate(move.trajectories)]
+    return (SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked),
+            (np.column_stack([t.theta for t in trajectories]), k, c))
 
 
-def _corrected(trajectory: Trajectory, axis: AxisMove, h: float, k, c) -> Trajectory:
-    x0 = axis.start.as_array()
-    u = correct_with(x0, trajectory.u[:-1].copy(), axis.finish.as_array(), h, k, c)
-    x = simulate_with(x0, u, h, k, c)
-    return Trajectory(t=trajectory.t, theta=x[:, 0], omega=x[:, 1], tau=x[:, 2], u=np.append(u, 0.0), h=h,
-                      patch_index=trajectory.patch_index, k=k, c=c)
+@njit(cache=True)
+def _true_model_rounds(par, gear, x0, finish, u, theta, h, rounds, tolerance):
+    """(corrected, states (axes, N + 1, 3), k_used, c_used, k, c (N + 1, axes)) of `onto_true_model`.
+
+    x0, finish: (axes, 3); u: (axes, N) controls, changed in place; theta: (N + 1, axes) the joints the
+    planned controls visit. Each round: the robot's G/I and tau_ext at theta (`_true_k_c`); done where
+    every axis' re-simulation with them ends within tolerance; else every axis corrected with them held
+    per sample (`correct_with`) and re-simulated, its joints the next round's theta. k_used, c_used: the
+    parameters the states were simulated with; k, c: those at the states' joints.
+    """
+    axes, n = u.shape
+    states = np.empty((axes, n + 1, 3))
+    k_used = np.empty((n + 1, axes))
+    c_used = np.empty((n + 1, axes))
+    corrected = False
+    k, c = _true_k_c(par, gear, theta)
+    for _ in range(rounds):
+        if _end_error(x0, u, finish, h, k, c) <= tolerance:
+            return corrected, states, k_used, c_used, k, c
+        for i in range(axes):
+            u[i] = correct_with(x0[i], u[i], finish[i], h, k[:, i], c[:, i])
+            states[i] = simulate_with(x0[i], u[i], h, k[:, i], c[:, i])
+            theta[:, i] = states[i, :, 0]
+        k_used[:], c_used[:] = k, c
+        corrected = True
+        k, c = _true_k_c(par, gear, theta)
+    return corrected, states, k_used, c_used, k, c
+
+
+@njit(cache=True)
+def _true_k_c(par, gear, theta):
+    """(G/I, tau_ext) (N + 1, axes) of the robot at joints theta (N + 1, axes): `axis_parameters` compiled."""
+    inertia, gravity = rb_core.inertia_gravity_many(par, theta)
+    k = np.empty_like(inertia)
+    c = np.empty_like(inertia)
+    for s in range(theta.shape[0]):
+        for i in range(theta.shape[1]):
+            k[s, i] = gear[i] / inertia[s, i]
+            c[s, i] = -gravity[s, i] / gear[i]
+    return k, c
+
+
+@njit(cache=True)
+def _end_error(x0, u, finish, h, k, c):
+    """The largest end error (rad, rad/s, Nm) of every axis re-simulated with k, c held per sample."""
+    worst = 0.0
+    for i in range(u.shape[0]):
+        end = simulate_with(x0[i], u[i], h, k[:, i], c[:, i])[u.shape[1]]
+        for j in range(3):
+            worst = max(worst, abs(end[j] - finish[i, j]))
+    return worst
 
 
 @njit(cache=True)
@@ -299,14 +370,14 @@ def _true_end_error(trajectories, axes, k, c, h) -> float:
 def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan_time) -> CartesianMove:
     """The move's checks on the robot: true-model re-simulation, workspace, deviation, ranges.
 
-    parameters: (q, k, c) of `_true_parameters` at the move's samples."""
+    parameters: (q, k, c) of `onto_true_model` at the move's samples."""
     h = move.trajectories[0].h
     q, k, c = parameters
-    ends, violation = [], 0.0
+    ends, violations = [], []
     for i, (t, a) in enumerate(zip(move.trajectories, axes)):
         x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])
         ends.append(x[-1, 0])
-        violation = max(violation, check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
+        violations.append(check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
     plate = rb.fk(robot, q)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
     if outside.size:
@@ -320,10 +391,11 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
     return CartesianMove(
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
-        true_end_error_rad=_true_end_error(move.trajectories, axes, k, c, h), true_limit_violation=violation,
+        true_end_error_rad=_true_end_error(move.trajectories, axes, k, c, h), true_limit_violation=max(violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
         plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
-        tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits))
+        tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits),
+        limit_violations=violations)
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
