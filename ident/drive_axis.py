@@ -95,6 +95,17 @@ class DriveAxis:
                                 ("position_rad", "velocity_rad_s", "torque_reference_nm", "torque_actual_nm")])
         return _trace_dict(outcome.trace_time_s - TRACE_TICK_S, data)
 
+    def model_inertia_kg_m2(self, theta_rad: float) -> float:
+        model = self.rig.config.axis(self.node_id).model
+        k, _ = model.k_and_c(theta_rad)
+        return model.gear / k
+
+    def speed_gain_nm_s_per_rad(self) -> float:
+        return float(self.drive.read_at(0x2002)) * float(self.drive.read_at(0x2000))   # SCTRL_KV x MOTOR_TORQ_CONST
+
+    def set_speed_gain_nm_s_per_rad(self, gain: float) -> None:
+        self.drive.write_at(0x2002, 0, gain / float(self.drive.read_at(0x2000)))
+
     def swing(self, duration_s: float, sample_time_s: float) -> dict[str, np.ndarray]:
         samples = int(round(duration_s / sample_time_s))
         self.drive.disable()

@@ -44,6 +44,15 @@ class ExperimentAxis(Protocol):
     def swing(self, duration_s: float, sample_time_s: float) -> dict[str, np.ndarray]:
         """Power stage off (no holding brake) for duration_s: the free swing, traced."""
 
+    def model_inertia_kg_m2(self, theta_rad: float) -> float:
+        """The inertia the rig file gives this axis at theta (kg m^2 at the arm): known before identification."""
+
+    def speed_gain_nm_s_per_rad(self) -> float:
+        """The drive's speed-loop gain: motor torque per motor speed error (SCTRL_KV x MOTOR_TORQ_CONST)."""
+
+    def set_speed_gain_nm_s_per_rad(self, gain: float) -> None:
+        """Change the drive's speed-loop gain (an experiment's; it restores the drive's own after)."""
+
 
 def window(trace: dict, start_s: float, stop_s: float) -> dict:
     """The samples of a trace with start_s <= t_s < stop_s."""

@@ -14,6 +14,29 @@ centering, and its following-error supervision stops a runaway. The drive's
 trace records torque reference (the loop's output plus the offset) and actual
 torque at 0.1 ms from the stream's start; those are u and y (the current loop
 is identified from what the drive applied, not from what was asked).
+
+The centering must not cancel the excitation. The drive's speed loop returns the
+offset to the torque reference as its sensitivity 1 / (1 + L), L ~ w_c / (j w)
+with crossover w_c = K g^2 / J (K its gain, motor torque per motor speed; g the
+gear; J the arm's inertia). On the upper arms (J 0.22, w_c ~ 150 rad/s) that
+leaves 0.9 of the offset at the current loop's slow pole (~300 rad/s); on the
+light axis 4 (J 0.0225) the same gain gives w_c ~ 1500 rad/s and leaves a
+quarter, and the slow pole, seen through a sixteenth of the input power against
+the same torque noise, scattered 1.5 % rms over seeds (3.1 % at worst of 16 on
+the plant alone; 3.9 % at worst of 12 sessions) against 0.9 % on the upper arms.
+The thesis centred with a weak spring (Eq. 3.1) for the same reason. So for the
+records the speed gain is lowered, where it is higher, to put w_c at
+`speed_crossover_rad_s` (from the rig file's inertia, known before the session
+identifies it; the upper arms keep the drive's gain) and the drive's own gain is
+restored after, also when the experiment fails. At 400 rad/s (0.7 of the offset
+left at 320 rad/s) axis 4's slow pole scatters 1.1 % rms (2.0 % at worst of 16);
+lower buys little (0.9 % at 120 rad/s) and lets the arm swing further against
+the drive's following-error window (0.058 rad): axis 4's swing is 0.011 rad at
+the drive's gain, 0.036 rad at 400 rad/s, 0.16 rad at 120 rad/s. Records twice
+as long would give the same variance, at twice the session's PRBS time on every
+axis (most of the demo's time is the PRBS fits) and with the cause left in place;
+a larger amplitude leaves the 0.5 Nm up to which the thesis found the loop linear.
+
 As in the thesis: LS of orders 1..4 and 30 on record 1, IV of orders 1..3
 with instruments from the order-30 model on record 2 (refined by prefiltering,
 ident/iv.py), every model validated on record 3; the chosen model
@@ -22,6 +45,7 @@ equivalent, fitting within FIT_TOLERANCE of the best, whose cross-correlation te
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -51,12 +75,15 @@ class PrbsSettings:
     records: int = 3                   # thesis: three series at 0.5 Nm
     seed: int = 1                      # LFSR start state of record 1 (record i: seed + i - 1)
     tau_limit_nm: float = 2.0          # the offset must stay below this (room for the position loop)
+    speed_crossover_rad_s: float = 400.0   # the drive's speed loop at most this fast during the records
 
     def checked(self, cycle_s: float) -> int:
         """Drive cycles per PRBS bit, or ExperimentConfigError."""
         if not self.amplitude_nm > 0 or not self.tau_limit_nm > self.amplitude_nm:
             raise ExperimentConfigError(
                 f"amplitude_nm {self.amplitude_nm} must be > 0 and below tau_limit_nm {self.tau_limit_nm}")
+        if not self.speed_crossover_rad_s > 0:
+            raise ExperimentConfigError(f"speed_crossover_rad_s {self.speed_crossover_rad_s} must be > 0")
         if self.records < 2 or self.samples < 1000:
             raise ExperimentConfigError(f"records {self.records} must be >= 2 and samples {self.samples} >= 1000")
         cycles = self.hold_samples * self.sample_time_s / cycle_s
@@ -78,23 +105,38 @@ def record_prbs(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str | Pat
     bits_per_record = -(-cycles // cycles_per_bit)
     theta_rest, _ = axis.state()
     paths = []
-    for record in range(settings.records):
-        name = f"prbs_{record + 1}"
-        meta = {**asdict(settings), "experiment": "prbs", "record": record + 1, "theta_rest_rad": theta_rest}
-        bits = prbs_bits(bits_per_record, seed=settings.seed + record)
-        with RecordingWriter(out_dir, f"{name}_commands", COMMAND_COLUMNS, meta) as commands:
-            for index, bit in enumerate(bits):
-                commands.append({"t_s": index * cycles_per_bit * axis.cycle_s, "prbs": bit,
-                                 "tau_offset_nm": settings.amplitude_nm * bit, "theta_target_rad": theta_rest})
-            tail = np.zeros(int(round(TAIL_S / axis.cycle_s)))
-            tau = np.concatenate((settings.amplitude_nm * np.repeat(bits, cycles_per_bit)[:cycles], tail))
-            trace = axis.follow(np.full(len(tau), theta_rest), tau, trace_sample_s=settings.sample_time_s)
-        trace = {column: values[:settings.samples] for column, values in trace.items()}
-        with RecordingWriter(out_dir, name, TRACE_COLUMNS, meta) as writer:
-            writer.append(trace)
-        paths.append(writer.csv_path)
-        progress(record + 1, settings.records)
+    with softened_speed_loop(axis, settings.speed_crossover_rad_s, theta_rest) as gains:
+        for record in range(settings.records):
+            name = f"prbs_{record + 1}"
+            meta = {**asdict(settings), "experiment": "prbs", "record": record + 1, "theta_rest_rad": theta_rest,
+                    **gains}
+            bits = prbs_bits(bits_per_record, seed=settings.seed + record)
+            with RecordingWriter(out_dir, f"{name}_commands", COMMAND_COLUMNS, meta) as commands:
+                for index, bit in enumerate(bits):
+                    commands.append({"t_s": index * cycles_per_bit * axis.cycle_s, "prbs": bit,
+                                     "tau_offset_nm": settings.amplitude_nm * bit, "theta_target_rad": theta_rest})
+                tail = np.zeros(int(round(TAIL_S / axis.cycle_s)))
+                tau = np.concatenate((settings.amplitude_nm * np.repeat(bits, cycles_per_bit)[:cycles], tail))
+                trace = axis.follow(np.full(len(tau), theta_rest), tau, trace_sample_s=settings.sample_time_s)
+            trace = {column: values[:settings.samples] for column, values in trace.items()}
+            with RecordingWriter(out_dir, name, TRACE_COLUMNS, meta) as writer:
+                writer.append(trace)
+            paths.append(writer.csv_path)
+            progress(record + 1, settings.records)
     return paths
+
+
+@contextmanager
+def softened_speed_loop(axis: ExperimentAxis, crossover_rad_s: float, theta_rad: float):
+    """The drive's speed gain lowered to crossover_rad_s x J / g^2 where it is higher (module doc), the
+    drive's own restored on leaving; yields both gains (Nm s/rad, motor side) for the recordings' settings."""
+    drive_gain = axis.speed_gain_nm_s_per_rad()
+    gain = min(drive_gain, crossover_rad_s * axis.model_inertia_kg_m2(theta_rad) / axis.gear**2)
+    axis.set_speed_gain_nm_s_per_rad(gain)
+    try:
+        yield {"drive_speed_gain_nm_s_per_rad": drive_gain, "speed_gain_nm_s_per_rad": gain}
+    finally:
+        axis.set_speed_gain_nm_s_per_rad(drive_gain)
 
 
 def io_of(path: str | Path) -> tuple[np.ndarray, np.ndarray, int]:

@@ -10,10 +10,10 @@ from ident.d2c import d2c_zoh
 from ident.friction_session import FrictionSettings, run_friction, summary as friction_summary
 from ident.model_file import IdentifiedAxis, read_axis_model, write_axis_model
 from ident.oscillation_session import OscillationSettings, run_oscillation, summary as oscillation_summary
-from ident.prbs_session import PrbsSettings, fit_prbs, record_prbs
+from ident.prbs_session import PrbsSettings, chosen_entry, fit_prbs, record_prbs
 from ident.recording import read_recording
 from sim_bus import plant as sim
-from sim_bus.config import AxisPlant
+from sim_bus.config import AxisPlant, profile_axis
 
 # Coloured measurement noise: first-order, 100 Hz corner (sim_bus AxisPlant).
 NOISY = dict(torque_noise_nm=0.02, noise_corner_hz=100.0)
@@ -26,6 +26,7 @@ class PlantAxis:
 
     def __init__(self, axis_plant, seed=0, tau_max_nm=3.0):
         self.gear = axis_plant.gear
+        self.plant = axis_plant
         self.bank = sim.PlantBank([axis_plant])
         self.bank.set_gains(0, axis_plant.pos_kv_per_s, axis_plant.speed_kv_a_s_per_rad, axis_plant.speed_tn_s)
         self.bank.cmd[0, sim.C_ACTIVE] = 1.0
@@ -46,6 +47,15 @@ class PlantAxis:
                                            out[k, sim.O_VEL] / self.increments_per_rad,
                                            out[k, sim.O_TREF], out[k, sim.O_TACT]))
             self.trace["step"] += 1
+
+    def model_inertia_kg_m2(self, theta_rad):
+        return self.plant.inertia_kg_m2
+
+    def speed_gain_nm_s_per_rad(self):
+        return self.bank.par[0, sim.P_KVS] * self.plant.motor_torque_constant_nm_per_a
+
+    def set_speed_gain_nm_s_per_rad(self, gain):
+        self.bank.par[0, sim.P_KVS] = gain / self.plant.motor_torque_constant_nm_per_a
 
     def state(self):
         out = self.bank.out[0, -1]
@@ -99,6 +109,24 @@ def test_prbs_session_iv_recovers_the_current_loop_where_ls_is_biased(tmp_path, 
     assert np.ptp(data["theta_rad"]) < 0.05  # the drive's position loop held the arm near rest
 
 
+def test_prbs_on_the_light_axis_4_finds_the_slow_pole_with_its_speed_loop_softened(tmp_path):
+    """Axis 4 of the realistic simulated IRB 340 (0.028 kg m^2, a tenth of an upper arm), a seed other
+    than the demo's: at the drive's own speed gain (crossover ~1200 rad/s) the speed loop left a quarter
+    of the PRBS at the 320 rad/s slow pole, which came out -3.1 % off on this seed (seeds 1-16: 1.5 % rms,
+    3.1 % at worst); at the records' 400 rad/s crossover -0.2 % (1.1 % rms, 2.0 % at worst).
+    The drive's own gain is back after."""
+    plant = AxisPlant(**profile_axis(4, "realistic"))
+    axis = PlantAxis(plant, seed=11)
+    drive_gain = axis.speed_gain_nm_s_per_rad()
+    paths = record_prbs(axis, PrbsSettings(), tmp_path)
+    report, _, _ = fit_prbs(paths, 1e-4)
+    truth = np.array([-plant.current_pole_2_rad_s, -plant.current_pole_1_rad_s])
+    assert continuous_poles(chosen_entry(report)) == pytest.approx(truth, rel=0.03)
+    _, sidecar = read_recording(paths[0])
+    assert sidecar["settings"]["speed_gain_nm_s_per_rad"] == pytest.approx(400.0 * plant.inertia_kg_m2 / plant.gear**2)
+    assert sidecar["settings"]["drive_speed_gain_nm_s_per_rad"] == drive_gain == axis.speed_gain_nm_s_per_rad()
+
+
 def test_oscillation_session_gives_the_simulated_inertia(tmp_path):
     plant = AxisPlant(**NOISY)
     axis = PlantAxis(plant, seed=4)
@@ -127,8 +155,11 @@ def test_recording_survives_an_interrupted_experiment(tmp_path):
                 raise KeyboardInterrupt
             return super().follow(theta_rad, tau_ff_nm, trace_sample_s)
 
+    axis = Interrupting(AxisPlant(inertia_kg_m2=0.0225), seed=1)   # light: its speed loop softened for the records
+    drive_gain = axis.speed_gain_nm_s_per_rad()
     with pytest.raises(KeyboardInterrupt):
-        record_prbs(Interrupting(AxisPlant(), seed=1), PrbsSettings(samples=4000), tmp_path)
+        record_prbs(axis, PrbsSettings(samples=4000), tmp_path)
+    assert axis.speed_gain_nm_s_per_rad() == drive_gain   # the drive's own gain restored
     data, _ = read_recording(tmp_path / "prbs_1.csv")
     assert len(data["tau_nm"]) == 4000      # record 1 finished and stays readable
     data, sidecar = read_recording(tmp_path / "prbs_2_commands.csv")
