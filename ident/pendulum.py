@@ -88,6 +88,8 @@ def omega_from_stopwatch(runs: list[StopwatchRun], stopwatch_std_s: float = STOP
     """
     if not runs:
         raise BadDataError("no stopwatch runs given; give at least one total time T with its oscillation count N")
+    if not (np.isfinite(stopwatch_std_s) and stopwatch_std_s >= 0):
+        raise BadDataError(f"stopwatch_std is {stopwatch_std_s!r} s; it must be a finite number >= 0")
     times = np.array([_positive("time", run.time_s) for run in runs])
     counts = np.array([_positive("oscillations", run.oscillations) for run in runs])
     with np.errstate(over="ignore"):  # a frequency out of float range is inf, refused just below
@@ -129,6 +131,8 @@ def omega_from_swing(t_s, theta_rad) -> tuple[float, float]:
     theta = np.asarray(theta_rad, dtype=float)
     if len(t) != len(theta) or not (np.all(np.isfinite(t)) and np.all(np.isfinite(theta))):
         raise BadDataError("free swing: t and theta must be finite and of equal length")
+    if len(t) < 5:   # the damped sine has five parameters
+        raise BadDataError(f"free swing: {len(t)} samples recorded; the fit needs at least 5")
     t = t - t[0]
     centred = theta - theta.mean()
     # Spectral peak with 8x zero padding as the starting frequency.

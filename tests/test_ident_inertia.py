@@ -79,3 +79,18 @@ def test_oscillation_inertia_of_a_lagging_arm_uses_the_actual_phase():
     assert actual.mean == pytest.approx(inertia, rel=0.02)
     by_reference = oscillation_inertia(t, tau_motor, amplitude, omega, gear)
     assert by_reference.variance > 10 * actual.variance
+
+
+@pytest.mark.parametrize("samples", [0, 1, 4])
+def test_a_swing_recording_too_short_for_the_fit_is_refused(samples):
+    """A header-only swing CSV was an IndexError traceback (t[0] of nothing)."""
+    t = 1e-3 * np.arange(samples)
+    with pytest.raises(BadDataError, match=f"free swing: {samples} samples recorded; the fit needs at least 5"):
+        inertia_from_swing(t, 0.1 * np.cos(5.0 * t), 1.0, 0.3)
+
+
+@pytest.mark.parametrize("std", [-1.0, float("nan")])
+def test_a_stopwatch_std_that_is_negative_or_nan_is_refused(std):
+    """-1 s was taken (std 0 came out), NaN was blamed on omega_e_std."""
+    with pytest.raises(BadDataError, match=re.escape(f"stopwatch_std is {std!r} s; it must be a finite number >= 0")):
+        inertia_from_stopwatch([StopwatchRun(10.0, 5.0)], 1.0, 0.3, stopwatch_std_s=std)
