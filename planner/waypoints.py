@@ -23,6 +23,7 @@ from planner.cartesian import CartesianMove, Pose, parse_pose, plan_cartesian
 from planner.errors import PlannerInputError
 from planner.model import Limits
 from planner.model_file import read_yaml
+from planner.search import MAX_SAMPLES
 from planner.synchronised import MODES
 from planner.trajectory import Trajectory, write_whole
 
@@ -145,6 +146,10 @@ def _waypoint(index: int, point) -> Waypoint:
 
 def plan_path(robot, points: list[Waypoint], limits: list[Limits], h: float = 4e-4, mode: str = "time") -> PathPlan:
     """Every leg between consecutive points planned and checked; dwells rounded up to whole samples."""
+    dwells = [int(np.ceil(p.dwell_s / h - 1e-9)) for p in points]
+    if sum(dwells) > MAX_SAMPLES:   # the path's columns would not fit in memory, as a move of that many samples
+        raise PlannerInputError("dwell_s", sum(p.dwell_s for p in points), f"the dwells must add up to at most "
+                                f"{MAX_SAMPLES * h:g} s ({MAX_SAMPLES} samples of h = {h:g} s, the planner's bound)")
     legs = []
     for index, (a, b) in enumerate(zip(points, points[1:])):
         try:
@@ -154,7 +159,6 @@ def plan_path(robot, points: list[Waypoint], limits: list[Limits], h: float = 4e
                 raise
             raise PlannerInputError(f"points[{index}]..points[{index + 1}]: {error.field}", error.value,
                                     error.rule) from None
-    dwells = [int(np.ceil(p.dwell_s / h - 1e-9)) for p in points]
     return PathPlan(legs, dwells, h)
 
 

@@ -248,3 +248,12 @@ def test_a_path_that_passes_near_a_singularity_between_its_waypoints_is_refused(
                   "--tau-max", "0.5")
     assert "is near a singularity: the path at t = " in err
     assert "< workspace.min_singularity_distance 0.2" in err
+
+
+def test_a_dwell_longer_than_the_planners_bound_is_refused_before_the_csv(capsys, tmp_path):
+    """dwell_s 1e12 was planned (2.5e15 samples) and --csv asked numpy for 107 PiB (a MemoryError traceback)."""
+    waypoints = tmp_path / "dwell.yaml"
+    waypoints.write_text("points:\n  - {xyz: [0, -0.7, 0], dwell_s: 1e12}\n  - {xyz: [0.1, -0.7, 0]}\n")
+    err = refused(capsys, "plan", "--robot", "--waypoints", waypoints, "--csv", tmp_path / "path.csv")
+    assert "dwell_s = 1000000000000.0: the dwells must add up to at most 800 s (2000000 samples" in err
+    assert not (tmp_path / "path.csv").exists()
