@@ -3,7 +3,8 @@
 Moves: seeded random pairs of plate positions in the workspace cylinder
 (within INSIDE of its radius and height, at least MIN_MOVE_M apart) and tool
 angles, rest to rest, both ends reachable and the plate's path inside the
-workspace (pairs that fail are drawn again and counted).
+workspace (pairs that fail are drawn again and counted): --moves of them
+compared.
 
 Ours: `cartesian.plan_cartesian`, time-synchronised, varying dynamics
 I_i(q), tau_ext,i(q) from the robot; its plan_time_s (IK, the robot's
@@ -66,9 +67,17 @@ class SyncResult:
 
 def random_moves(robot: rb.Robot, n: int, seed: int = DEFAULT_SEED):
     """n (Pose, Pose) pairs, reachable at both ends (module docstring); and how many draws were refused."""
+    draws = drawn_moves(robot, seed)
+    moves = [next(draws) for _ in range(n)]
+    return [(a, b) for a, b, _ in moves], (moves[-1][2] if moves else 0)
+
+
+def drawn_moves(robot: rb.Robot, seed: int = DEFAULT_SEED):
+    """(start, finish, draws refused so far) of every reachable pair in turn (module docstring), without end:
+    the first n are `random_moves`' n, so a benchmark that refuses some can draw on."""
     rng = np.random.default_rng(seed)
     w = robot.workspace
-    moves, refused = [], 0
+    refused = 0
 
     def draw():
         radius = INSIDE * w.radius_m * np.sqrt(rng.random())
@@ -77,14 +86,13 @@ def random_moves(robot: rb.Robot, n: int, seed: int = DEFAULT_SEED):
         xyz = (radius * np.cos(angle), middle + rng.uniform(-half, half), radius * np.sin(angle))
         return Pose(tuple(float(v) for v in xyz), float(rng.uniform(-PHI_RANGE_RAD, PHI_RANGE_RAD)))
 
-    while len(moves) < n:
+    while True:
         a, b = draw(), draw()
         if (np.linalg.norm(np.subtract(a.xyz, b.xyz)) < MIN_MOVE_M or rb.check_reachable(robot, a.xyz) is not None
                 or rb.check_reachable(robot, b.xyz) is not None):
             refused += 1
             continue
-        moves.append((a, b))
-    return moves, refused
+        yield a, b, refused
 
 
 def worst_case_input(robot: rb.Robot, start: Pose, finish: Pose, limits: Limits) -> ruckig.InputParameter:
@@ -132,16 +140,22 @@ def run_sync_benchmark(n_moves: int = DEFAULT_MOVES, seed: int = DEFAULT_SEED, r
     """Every move compared; the summary of module docstring and the per-move results."""
     robot = rb.load_robot(robot_file)
     limits = limits or Limits.symmetric(ROBOT_LIMITS["u_max"], ROBOT_LIMITS["tau_max"], ROBOT_LIMITS["w_max"])
-    moves, refused = random_moves(robot, n_moves + 1, seed)
-    compare(robot, *moves[0], limits)            # warm-up: the compiled planner loaded
+    draws = drawn_moves(robot, seed)
+    start, finish, refused = next(draws)
+    try:
+        compare(robot, start, finish, limits)        # warm-up: the compiled planner loaded
+    except rb.UnreachablePoint:
+        pass
     results, path_refused = [], 0
-    for index, (start, finish) in enumerate(moves[1:]):
+    while len(results) < n_moves:      # a move whose plate path leaves the workspace is replaced by the next
+        start, finish, refused = next(draws)
         try:
             results.append(compare(robot, start, finish, limits))
         except rb.UnreachablePoint:
             path_refused += 1      # the plate's path leaves the workspace
-        if progress and (index + 1) % 50 == 0:
-            progress(f"{index + 1} of {n_moves} moves")
+            continue
+        if progress and len(results) % 50 == 0:
+            progress(f"{len(results)} of {n_moves} moves")
     return summary(results, refused, path_refused, limits)
 
 
