@@ -25,6 +25,31 @@ target (plate within 1e-6 m), feasible under the true model, its count equals
 the largest samples_alone (where no count was blocked); and overall the
 share of moves where ours is no longer than ruckig, the most samples ours is
 longer, the mean saving, and the median planning times.
+
+Planning time, and what it would take to get under one 0.4 ms cycle.
+Measured on seed 11's moves (about 144 samples; process time per move, the
+shared 2-core machine at load 9): the slowest axis' own least count 1.5 ms;
+the two other varying axes' least counts 2.1 ms and their fixed counts at
+the common N 2.7 ms (1.2 ms of it growing their kept paths to N, which
+recomputes them); the rotational axis (constant dynamics) 0.4 ms; the
+correction onto the true model 1.0 ms (five robot evaluations of every
+sample, 0.9 us each, and the four least-norm solves, one compiled call);
+IK, the line's parameters and the input checks 0.5 ms. Median 8.2 ms there
+(4 ms asked; 9.4 ms before the compiled correction and the one-axis retry
+of e2ba64e, run beside it), ruckig 0.012 ms. Ways down, with what each would save:
+not searching the other axes' own least counts, only N (-2 ms; their
+samples_alone, which the report gives, would be unknown); paths extended in
+place instead of recomputed (-0.6 ms); a correction whose Jacobian holds
+the joints' coupling, two robot evaluations instead of five (-0.4 ms, only
+with analytic derivatives: finite differences cost four evaluations, and
+each axis' own table slope alone converged slower, seven rounds against
+five, since the coupling through the other joints dominates). That still
+leaves about 3 ms: a patch scan of one varying axis at one count costs
+0.3-0.4 ms (every switch sample, its run of window lengths, eight path
+pairs; a rest finish adds the count below), and a move needs at least five.
+Under 0.4 ms the whole move must cost about one scan today: a closed form
+per axis instead of a discrete search (ruckig's, on constant limits: the
+4.4 % it gives away) or the four axes on both cores, which halves at best.
 """
 from __future__ import annotations
 
