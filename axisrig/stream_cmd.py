@@ -28,6 +28,9 @@ from drives.trajectory_file import join, read_trajectory_csv
 from axisrig.drives_cmd import add_rig_arguments, bus_errors, open_rig, rig_config
 
 PROGRESS_MIN_S = 1.0   # streams shorter than this get no bar
+# Options of the --axis stream that --robot does not take (it streams the planned move as the rig file says).
+AXIS_STREAM_OPTIONS = ("axis", "trajectory", "repeat_for", "no_feedforward", "realtime", "plot", "buffer", "no_trace",
+                       "normal_priority", "retarget_at", "stop_sending_after")
 REPEAT_FOR_MAX_S = 3600.0   # the stream is planned whole and held before it starts: 9e6 samples an axis
 
 
@@ -173,6 +176,11 @@ def run(args) -> int:
     if args.plot and Path(args.plot).is_dir():   # found after the move otherwise
         raise UserError(f"--plot = {args.plot}: is a folder; give the PNG file's name")
     if args.robot is not None or args.waypoints:
+        given = [name for name in AXIS_STREAM_OPTIONS if getattr(args, name) not in (None, False)]
+        if given:   # refused, not ignored
+            flag = "--" + given[0].replace("_", "-")
+            raise UserError(f"{flag} = {getattr(args, given[0])}: is an option of the --axis stream; --robot streams "
+                            "the planned move with the rig file's settings (--config, --ff, --settle, --out, --json)")
         return _run_robot(args)
     config = rig_config(args)
     new_targets = _new_targets(args, config)

@@ -257,3 +257,14 @@ def test_a_dwell_longer_than_the_planners_bound_is_refused_before_the_csv(capsys
     err = refused(capsys, "plan", "--robot", "--waypoints", waypoints, "--csv", tmp_path / "path.csv")
     assert "dwell_s = 1000000000000.0: the dwells must add up to at most 800 s (2000000 samples" in err
     assert not (tmp_path / "path.csv").exists()
+
+
+@pytest.mark.parametrize("option", [["--buffer", "5000"], ["--retarget-at", "0.01"], ["--no-trace"], ["--axis", "2"],
+                                    ["--trajectory", "move.csv"], ["--repeat-for", "1"]], ids=lambda o: o[0])
+def test_an_axis_stream_option_given_with_robot_is_refused_not_ignored(capsys, tmp_path, option):
+    """stream --robot took --buffer 5000 (beyond the drives' 1024), --retarget-at, --repeat-for ... and
+    streamed as if they were not there, exit 0."""
+    err = refused(capsys, "stream", "--sim", "--robot", "--from", "0,-0.7,0", "--to", "0.1,-0.7,0", *option,
+                  "--out", tmp_path / "out")
+    assert err.startswith(f"axisrig: {option[0]} = ") and "is an option of the --axis stream" in err
+    assert not (tmp_path / "out").exists()
