@@ -97,6 +97,39 @@ def test_seeded_random_cartesian_moves_beat_ruckig_worst_case_on_the_robot():
     assert np.mean([r.samples < r.ruckig_samples for r in results]) > 0.5, "shorter on most moves"
 
 
+def test_an_axis_that_breaks_a_true_limit_is_planned_again_alone(monkeypatch):
+    """The correction onto the true model can pass a limit an axis rides: that axis alone is planned again
+    within the next margin; the others keep their margin and their plans (no new AxisCounts for them)."""
+    import planner.cartesian as cartesian
+
+    made = []
+
+    class Counted(cartesian.AxisCounts):
+        def __init__(self, *args):
+            super().__init__(*args)
+            made.append(args[2])         # the limits it was planned within
+
+    real_checked = cartesian.checked
+
+    def first_breaks_axis_1(*args):
+        result = real_checked(*args)
+        if len(made) == 4:               # the first pass: report a broken limit on arm 2
+            result.true_limit_violation = 1e-3
+            result.limit_violations[1] = 1e-3
+        return result
+
+    monkeypatch.setattr(cartesian, "AxisCounts", Counted)
+    monkeypatch.setattr(cartesian, "checked", first_breaks_axis_1)
+    robot = rb.load_robot()
+    start, finish = random_moves(robot, 1, seed=3)[0][0]
+    result = plan_cartesian(robot, start, finish, [ROBOT_LIMITS] * 4)
+    assert result.feasible and len(made) == 5
+    first, second = (1.0 - margin for margin in cartesian.TRUE_MODEL_MARGINS[:2])
+    assert made[4].tau_max == pytest.approx(second * ROBOT_LIMITS.tau_max)
+    assert made[1].tau_max == pytest.approx(first * ROBOT_LIMITS.tau_max)
+    assert result.move.samples == max(result.move.samples_alone)
+
+
 def test_line_mode_on_the_robot_stays_nearer_the_straight_cartesian_segment():
     robot = rb.load_robot()
     start, finish = Pose((0.0, -0.7, 0.0)), Pose((0.3, -0.75, 0.1), 0.5)
