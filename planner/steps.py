@@ -25,21 +25,21 @@ millimetre, bench plan's varying group) changes it by up to 45 % in one step:
 one Runge-Kutta step there ended a 7-sample move 8e-3 rad/s off the continuous
 dynamics. So a step whose estimated velocity error passes STEP_ERROR is taken in
 substeps, as many as bring the estimate within it (the error falls as
-substeps^-4), blended between two whole counts so that the step stays a
-continuous function of the state. The estimate is the leading term, first order
-in dk/dtheta: the acceleration k (tau + c) gains k' (k u t^3 / 6) (u t), a t^4
-term that Simpson's rule (the velocity update of RK4) misses by h^5 / 120 of its
-coefficient, k' k u^2 h^5 / 720, taken 8 times as measured over the bench's
-steps (the terms of second order in k'). Where k varies slowly no step is
-divided (the gravity example's largest estimate is 1e-7), so its plans are
-unchanged; substeps rather than a shorter h keep the grid the drives sample on.
-A corner of a table model (its points) is resolved only as far as this estimate
-divides the step there: on bench's steep cases such steps err by up to 2e-5
-rad/s. For constant k and c the step is the exact ZOH (the triple integrator's
-solution is a cubic, which RK4 integrates exactly), so patches stay exact where
-the axis is linear. A backward step solves for the start whose forward step ends
-on the given state (a few fixed-point corrections), so that a backward path
-re-simulated forward is reproduced.
+substeps^-4): whole substeps of h / x for the x wanted, then one of the rest, so
+that the step stays a continuous function of the state. The estimate is the
+leading term, first order in dk/dtheta: the acceleration k (tau + c) gains k' (k
+u t^3 / 6) (u t), a t^4 term that Simpson's rule (the velocity update of RK4)
+misses by h^5 / 120 of its coefficient, k' k u^2 h^5 / 720, taken 8 times as
+measured over the bench's steps (the terms of second order in k'). Where k
+varies slowly no step is divided (the gravity example's largest estimate is
+1e-7), so its plans are unchanged; substeps rather than a shorter h keep the
+grid the drives sample on. A corner of a table model (its points) is resolved
+only as far as this estimate divides the step there: on bench's steep cases such
+steps err by up to 2e-5 rad/s. For constant k and c the step is the exact ZOH
+(the triple integrator's solution is a cubic, which RK4 integrates exactly), so
+patches stay exact where the axis is linear. A backward step solves for the
+start whose forward step ends on the given state (a few fixed-point
+corrections), so that a backward path re-simulated forward is reproduced.
 """
 from __future__ import annotations
 
@@ -126,15 +126,6 @@ def _rk4(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
 
 
 @njit(cache=True)
-def _substeps(theta, omega, tau, u, dt, count, m, theta0, dtheta, k_table, c_table):
-    """(theta, omega) after count Runge-Kutta steps of dt / count."""
-    small = dt / count
-    for i in range(count):
-        theta, omega, _, _ = _rk4(theta, omega, tau + u * small * i, u, small, m, theta0, dtheta, k_table, c_table)
-    return theta, omega
-
-
-@njit(cache=True)
 def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
     """One step over dt of the axis seen in frame m (m = 1: real), u held, tau exact: Runge-Kutta
     in as many substeps as keep its velocity error within STEP_ERROR (module docstring).
@@ -144,17 +135,17 @@ def rk4_step(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table):
     theta1, omega1, tau1, error = _rk4(theta, omega, tau, u, dt, m, theta0, dtheta, k_table, c_table)
     if error <= STEP_ERROR:
         return theta1, omega1, tau1
-    # the error falls as count^-4. Between two whole counts the step is blended, so that it stays
-    # continuous in the state: the end's Newton corrections and a backward step's fixed point need that
+    # the error falls as substeps^-4: whole substeps of dt / wanted, then one of the rest, which
+    # vanishes as wanted reaches a whole count, so that the step stays continuous in the state
+    # (the end's Newton corrections and a backward step's fixed point need that)
     wanted = min((error / STEP_ERROR) ** 0.25, float(MAX_SUBSTEPS))
-    count = int(wanted)
-    share = wanted - count
-    if count > 1:
-        theta1, omega1 = _substeps(theta, omega, tau, u, dt, count, m, theta0, dtheta, k_table, c_table)
-    if share > 0.0:
-        theta2, omega2 = _substeps(theta, omega, tau, u, dt, count + 1, m, theta0, dtheta, k_table, c_table)
-        theta1 += share * (theta2 - theta1)
-        omega1 += share * (omega2 - omega1)
+    small = dt / wanted
+    whole = int(wanted)
+    theta1, omega1 = theta, omega
+    for i in range(whole + 1):
+        length = small if i < whole else dt - whole * small
+        theta1, omega1, _, _ = _rk4(theta1, omega1, tau + u * small * i, u, length, m, theta0, dtheta,
+                                    k_table, c_table)
     return theta1, omega1, tau1
 
 
