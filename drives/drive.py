@@ -7,6 +7,7 @@ advances only with SYNC, so there it sends one; on a real bus it sleeps.
 from __future__ import annotations
 
 import contextlib
+import numbers
 import struct
 import threading
 import time
@@ -131,6 +132,9 @@ class Drive:
             return self._sdo_variable(parameter).raw
 
     def write(self, parameter: Parameter, value) -> None:
+        if parameter.is_number and isinstance(value, numbers.Real):
+            # refused here, by the EDS range the drive also checks: canopen would log a warning line and send it
+            parameter.within_range(value)
         with self._sdo(f"write of {parameter.name}", parameter, value):
             self._sdo_variable(parameter).raw = value
 

@@ -96,7 +96,10 @@ class Parameter:
             if self.variable.data_type == datatypes.VISIBLE_STRING and isinstance(value, str):
                 return value
             raise ParameterValueError(self.name, value, f"cannot be written by name ({self.address} is not a number)")
-        value = parse_number(self, value)
+        return self.within_range(parse_number(self, value))
+
+    def within_range(self, value):
+        """The number `value` if `range()` allows it; else `ParameterValueError` naming it and the range."""
         low, high = self.range()
         if not low <= value <= high:
             raise ParameterValueError(self.name, value, f"must be in [{low:g}, {high:g}] {self.unit}".rstrip())

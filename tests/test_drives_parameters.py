@@ -41,11 +41,16 @@ def test_integer_and_access_checks(table):
     assert table.find("max_torque").check("0x100") == 256
 
 
-def test_a_value_the_drive_refuses_is_named_with_the_value_written():
-    """The drive's SDO abort named the parameter and the word 'value' ('trace.sample_count = 'value'')."""
+def test_a_write_beyond_the_eds_range_is_refused_before_the_bus_and_one_the_drive_refuses_names_its_value(caplog):
+    """A trace of 100 000 200 samples (ident prbs --samples 1e8) went to the drive after canopen's warning line
+    'Value 100000200 is greater than max value 100000'; the drive's own refusal named the word 'value'."""
     from drives_sim import sim_and_rig
 
     with sim_and_rig("refused-value", node_ids=(1,)) as (_, rig):
-        with pytest.raises(ParameterValueError, match=r"node 1 trace.sample_count = 150000: refused by the drive: "
-                                                      r"value too high \(SDO abort 0x06090031\)"):
-            rig.drive(1).write_at(0x2300, 4, 150_000)
+        with pytest.raises(ParameterValueError, match=r"trace.sample_count = 100000200: must be in \[1, 100000\] samples"):
+            rig.drive(1).write_at(0x2300, 4, 100_000_200)
+        assert not [r for r in caplog.records if "max value" in r.getMessage()]   # not sent, so canopen said nothing
+        # profile position (mode 1) is within the EDS' -128..127, the drive lacks it
+        with pytest.raises(ParameterValueError, match=r"node 1 modes_of_operation = 1: refused by the drive: "
+                                                      r"value range exceeded \(SDO abort 0x06090030\)"):
+            rig.drive(1).write_at(0x6060, 0, 1)
