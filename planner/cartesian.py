@@ -46,7 +46,7 @@ from planner.errors import PlannerInputError
 from planner.model import AxisModel, Limits, State, validate_limits
 from planner.steps import zoh_step
 from planner.fixed_count import AxisCounts
-from planner.synchronised import AxisMove, SynchronisedMove, synchronise, time_synchronised
+from planner.synchronised import AxisMove, SynchronisedMove, samples_alone, synchronise, time_synchronised
 from planner.trajectory import Trajectory, check_limits
 
 # Fractions of the joint-space line at which the robot's I_i and tau_ext,i are evaluated.
@@ -136,7 +136,7 @@ class CartesianMove:
                                  ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min")},
                       "k_range": list(k_range), "tau_ext_range": list(c_range)}
                      for alone, lim, k_range, c_range in
-                     zip(self.move.samples_alone, self.limits, self.k_ranges, self.tau_ext_ranges)],
+                     zip(samples_alone(self.move), self.limits, self.k_ranges, self.tau_ext_ranges)],
         }
 
 
@@ -199,14 +199,12 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
 
 
 def _time_synchronised(planned: list[AxisMove], margins: list[int], kept: dict) -> SynchronisedMove:
-    """`synchronised.time_synchronised` of the planned axes, each axis' counts and least trajectory kept per
-    margin: an axis whose margin is the same as in the last pass is not planned again."""
+    """`synchronised.time_synchronised` of the planned axes, each axis' counts (its search and least
+    trajectory) kept per margin: an axis whose margin is the same as in the last pass is not searched again."""
     for i, (axis, margin) in enumerate(zip(planned, margins)):
         if (i, margin) not in kept:
-            counts = AxisCounts(axis.start, axis.finish, axis.limits, axis.model)
-            kept[i, margin] = counts, counts.least()
-    counts, optima = zip(*(kept[i, margin] for i, margin in enumerate(margins)))
-    return time_synchronised(list(counts), [t.samples for t in optima], list(optima))
+            kept[i, margin] = AxisCounts(axis.start, axis.finish, axis.limits, axis.model)
+    return time_synchronised([kept[i, margin] for i, margin in enumerate(margins)])
 
 
 def shrunk(limits: Limits, margin: float) -> Limits:
@@ -271,7 +269,7 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
         trajectories = [Trajectory(t=t.t, theta=states[i, :, 0], omega=states[i, :, 1], tau=states[i, :, 2],
                                    u=np.append(u[i], 0.0), h=h, patch_index=t.patch_index, k=k_used[:, i],
                                    c=c_used[:, i]) for i, t in enumerate(move.trajectories)]
-    return (SynchronisedMove(trajectories, move.samples, move.samples_alone, move.mode, move.blocked),
+    return (replace(move, trajectories=trajectories),
             (np.column_stack([t.theta for t in trajectories]), k, c))
 
 

@@ -46,7 +46,8 @@ as blocked for this model.
 `AxisCounts` keeps one axis' search between the counts it is asked for, so a
 synchroniser that plans an axis for its least count and then for the common
 one (or the next ones, past a blocked count) grows the paths it has instead
-of computing them again.
+of computing them again; and it keeps the least count's trajectory once
+planned, so a synchroniser and a report that both need it plan it once.
 
 Checked against the LP discrete optimum (exactly-N feasibility) in
 tests/test_planner_fixed_count.py.
@@ -77,13 +78,18 @@ class AxisCounts:
         self.x0, self.xf, self.table = prepared(start, finish, limits, model)
         self.varying = VaryingAxis(start, finish, limits, model, FINISH_TOLERANCE, self.table) if model.varying else None
         self.search = None
+        self.optimum = None      # the time-optimal trajectory, once `least` has planned it
 
     def least(self) -> Trajectory:
-        """The time-optimal trajectory (`plan`; a varying axis' search is kept for the counts after)."""
-        if self.varying is None:
-            return plan(self.start, self.finish, self.limits, self.model)
-        require_sample_bound(self.start, self.finish, self.limits, self.model, self.table)
-        return trajectory_from_rows(*self.varying.least(), self.model.h)
+        """The time-optimal trajectory (`plan`; a varying axis' search is kept for the counts after), planned
+        once and kept."""
+        if self.optimum is None:
+            if self.varying is None:
+                self.optimum = plan(self.start, self.finish, self.limits, self.model)
+            else:
+                require_sample_bound(self.start, self.finish, self.limits, self.model, self.table)
+                self.optimum = trajectory_from_rows(*self.varying.least(), self.model.h)
+        return self.optimum
 
     def exactly(self, samples: int) -> Trajectory:
         """A trajectory of exactly `samples` samples of h within every limit; SampleCountBlocked where none is

@@ -2,14 +2,36 @@
 
 Two modes.
 
-Time-synchronised (the peer of ruckig's time synchronisation): each axis is
-planned alone (`plan`, its least count); the common count N is the largest
-of those unless some axis cannot take exactly N samples (a blocked count of
-a state in motion, `fixed_count`), then the next count no axis blocks. Every
-other axis is planned for exactly N (`fixed_count.AxisCounts.exactly`), so it
-is within its limits and on its finish at sample N. Each axis' search is kept
-from its own least count to the common one (a warm start: the paths are
-grown, not computed again).
+Time-synchronised (the peer of ruckig's time synchronisation): the common
+count N is the least count that every axis can take exactly
+(`fixed_count.AxisCounts.exactly`): max_i N_i (N_i: axis i's least count)
+unless some axis cannot take exactly that many samples (a blocked count of a
+state in motion, `fixed_count`), then the next count no axis blocks. Each
+axis is planned for exactly N, so it is within its limits and on its finish
+at sample N. Only the least counts that decide N are searched:
+
+1. No count below any one axis' least count is common, so the least count
+   N_s of one axis is a first candidate n. Searched: the axis s with the
+   largest lower bound ceil(T_s / h) (`duration_bound.least_samples`, the
+   slowest axis as far as the bound tells; ties: the first); any choice is
+   right, a good one saves searches.
+2. Every axis is planned for exactly n (needed anyway). Where each one has a
+   trajectory of exactly n samples, n is common, and it is the least: every
+   count below it is below some searched axis' least count or was blocked
+   for some axis (point 3). An axis j that has one needs no search of its
+   own: by definition of its least count, N_j <= n.
+3. Where axis j has none, n is not common. If j's least count N_j is not
+   known yet it is searched: N_j > n makes N_j the next candidate (no count
+   below it is common); N_j <= n means n is blocked for j, as does a known
+   N_j, and n + 1 is the next. Back to point 2.
+
+So N is exactly the count that searching every axis' least count first
+would give, and an axis' least count is searched only when the candidate
+is below it or blocked for it. An axis' trajectory at its own least count
+is its time-optimal one (`AxisCounts.least`, kept). Each axis' search is
+kept from count to count (a warm start: the paths are grown, not computed
+again). The axes' own least counts, which the plan no longer needs, are
+`samples_alone` (a separate search for the reports).
 
 Straight line in joint space (thesis 1.2): the thesis steps every axis as
 hard as it can, and the axis that got the lowest fraction of its distance
@@ -46,6 +68,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from planner.duration_bound import least_samples
 from planner.errors import PlannerInputError, PlanningFailed, SampleCountBlocked
 from planner.fixed_count import AxisCounts
 from planner.model import AxisModel, Limits, State
@@ -55,7 +78,7 @@ from planner.trajectory import Trajectory
 from planner.varying import correct_end
 from planner.varying_plan import move_range
 
-# Counts tried beyond the largest least count before time synchronisation gives up.
+# Counts tried beyond the largest least count searched before time synchronisation gives up.
 MAX_BLOCKED_COUNTS = 2000
 # Straight line, varying dynamics: the virtual limits are tightened by each in turn.
 LINE_MARGINS = (0.0, 1e-2, 3e-2, 1e-1, 3e-1)
@@ -80,15 +103,17 @@ class AxisMove:
 
 @dataclass
 class SynchronisedMove:
-    """Trajectories of every axis, all of `samples` samples; samples_alone: each axis' own optimum.
+    """Trajectories of every axis, all of `samples` samples; counts: each axis' planner (`AxisCounts`), kept
+    for `samples_alone`.
 
-    blocked: counts from max(samples_alone) up that some axis could not take exactly.
+    blocked: counts from the largest least count searched up that some axis could not take exactly although
+    they were at or beyond its own least count (time synchronisation, module docstring).
     """
 
     trajectories: list[Trajectory]
     samples: int
-    samples_alone: list[int]
     mode: str
+    counts: list[AxisCounts]
     blocked: list[int] = field(default_factory=list)
 
     @property
@@ -96,14 +121,13 @@ class SynchronisedMove:
         return self.samples * self.trajectories[0].h
 
 
-def synchronise(axes: Sequence[AxisMove], mode: str = "time", along: Optional[ParametersAlong] = None,
-                samples_alone: Optional[list[int]] = None) -> SynchronisedMove:
+def synchronise(axes: Sequence[AxisMove], mode: str = "time",
+                along: Optional[ParametersAlong] = None) -> SynchronisedMove:
     """All axes from their starts to their finishes in one sample count (module docstring).
 
     mode "time" (time-synchronised) or "line" (straight line in joint space;
     along gives the axes' parameters along the line, default each axis' own
-    model at its theta on the line). samples_alone: the axes' least counts if
-    already known.
+    model at its theta on the line).
     """
     if mode not in MODES:
         raise PlannerInputError("mode", mode, f"must be one of {', '.join(MODES)}")
@@ -112,34 +136,78 @@ def synchronise(axes: Sequence[AxisMove], mode: str = "time", along: Optional[Pa
     if len({axis.model.h for axis in axes}) != 1:
         raise PlannerInputError("h", [axis.model.h for axis in axes], "must be the same for every axis")
     counts = [AxisCounts(a.start, a.finish, a.limits, a.model) for a in axes]
-    if samples_alone is None:
-        optima = [c.least() for c in counts]
-        samples_alone = [t.samples for t in optima]
-    else:
-        optima = [None] * len(axes)
     if mode == "time":
-        return time_synchronised(counts, samples_alone, optima)
-    return straight_line(axes, samples_alone, along or own_parameters(axes))
+        return time_synchronised(counts)
+    return straight_line(axes, counts, along or own_parameters(axes))
 
 
-def time_synchronised(counts: Sequence[AxisCounts], samples_alone: list[int],
-                      optima: Optional[list[Optional[Trajectory]]] = None) -> SynchronisedMove:
-    """The least count from max(samples_alone) on that every axis can take exactly, and its trajectories.
-
-    optima: the axes' own time-optimal trajectories where known, taken as they are at their own count.
-    """
-    optima = optima or [None] * len(counts)
-    first = max(samples_alone)
-    blocked = []
-    for samples in range(first, first + MAX_BLOCKED_COUNTS + 1):
-        try:
-            trajectories = [optimum if optimum is not None and optimum.samples == samples else c.exactly(samples)
-                            for c, optimum in zip(counts, optima)]
-        except SampleCountBlocked:
+def time_synchronised(counts: Sequence[AxisCounts]) -> SynchronisedMove:
+    """The least count every axis can take exactly, and its trajectories, searching only the least counts
+    that decide it (module docstring, points 1-3). An axis' least trajectory, where kept, is taken at its
+    own count."""
+    searched = max(range(len(counts)), key=lambda i: count_bound(counts[i]))
+    floor = counts[searched].least().samples     # the largest least count searched
+    samples, blocked = floor, []
+    while samples <= floor + MAX_BLOCKED_COUNTS:
+        trajectories, missing = _at_count(counts, samples)
+        if missing is None:
+            return SynchronisedMove(trajectories, samples, "time", list(counts), blocked)
+        known = missing.optimum is not None
+        own = missing.least().samples
+        if not known and own > samples:       # below this axis' least count: its least count is next
+            floor = samples = own
+            blocked = []
+        elif own < samples or known:          # at or beyond its least count: blocked for this axis
             blocked.append(samples)
+            samples += 1
+        # own == samples, just searched: its least trajectory is taken at this count
+    raise PlanningFailed(f"every count from {floor} to {floor + MAX_BLOCKED_COUNTS} samples is blocked by some axis")
+
+
+def _at_count(counts: Sequence[AxisCounts], samples: int) -> tuple[list[Trajectory], Optional[AxisCounts]]:
+    """(every axis' trajectory of exactly `samples` samples, its kept least one at its own count; None), or
+    (those before it, the first axis that has none)."""
+    trajectories = []
+    for c in counts:
+        if c.optimum is not None and c.optimum.samples == samples:
+            trajectories.append(c.optimum)
             continue
-        return SynchronisedMove(trajectories, samples, list(samples_alone), "time", blocked)
-    raise PlanningFailed(f"every count from {first} to {first + MAX_BLOCKED_COUNTS} samples is blocked by some axis")
+        try:
+            trajectories.append(c.exactly(samples))
+        except SampleCountBlocked:
+            return trajectories, c
+    return trajectories, None
+
+
+def count_bound(counts: AxisCounts) -> int:
+    """ceil(T / h) of ruckig's continuous optimum (`duration_bound.least_samples`) with the axis' most
+    generous constant limits over its table: the largest k = G / I, acceleration limits k (tau_lim + c)
+    over the whole range of c; start and finish accelerations as the model gives them.
+
+    A lower bound with constant dynamics; with varying ones a relaxation that leaves out the jerk of k and
+    c changing, good enough to choose which axis to search first (any choice is right, module docstring).
+    """
+    _, _, k_table, c_table = counts.table
+    k, c_low, c_high = float(k_table.max()), float(c_table.min()), float(c_table.max())
+    c = (c_high + c_low) / 2.0
+    limits = counts.limits.as_array().copy()
+    limits[2] += c_low - c      # tau_min: k (tau_min' + c) = k (tau_min + c_low)
+    limits[3] += c_high - c     # tau_max: k (tau_max' + c) = k (tau_max + c_high)
+
+    def relaxed(x):
+        k_x, c_x = counts.model.k_and_c(float(x[0]))
+        return np.array([x[0], x[1], k_x * (x[2] + c_x) / k - c])     # the same acceleration
+
+    return least_samples(relaxed(counts.x0), relaxed(counts.xf), float(counts.model.h), limits, k, c)
+
+
+def samples_alone(move: SynchronisedMove) -> list[int]:
+    """Each axis' own least count, as if planned alone: for reports (`axisrig plan --json`, `bench sync`).
+
+    A search of every axis whose least count the plan did not need (module docstring), so it is not part
+    of the plan, nor of its planning time.
+    """
+    return [c.least().samples for c in move.counts]
 
 
 def own_parameters(axes: Sequence[AxisMove]) -> ParametersAlong:
@@ -154,12 +222,13 @@ def own_parameters(axes: Sequence[AxisMove]) -> ParametersAlong:
     return along
 
 
-def straight_line(axes: Sequence[AxisMove], samples_alone: list[int], along: ParametersAlong) -> SynchronisedMove:
-    """Every axis on the joint-space line from start to finish at every sample (module docstring)."""
+def straight_line(axes: Sequence[AxisMove], counts: list[AxisCounts], along: ParametersAlong) -> SynchronisedMove:
+    """Every axis on the joint-space line from start to finish at every sample (module docstring); counts:
+    the axes' planners, for `samples_alone`."""
     delta = np.array([a.finish.theta - a.start.theta for a in axes])
     moving = np.abs(delta) > 1e-12 * np.maximum(1.0, np.abs([a.start.theta for a in axes]))
     if not moving.any():
-        return time_synchronised([AxisCounts(a.start, a.finish, a.limits, a.model) for a in axes], samples_alone)
+        return time_synchronised(counts)
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     k_grid, c_grid = along(s_grid)
     h = axes[0].model.h
@@ -169,7 +238,7 @@ def straight_line(axes: Sequence[AxisMove], samples_alone: list[int], along: Par
         trajectories = [_mapped(axis, d, s_traj, s_grid, k_grid[:, i], c_grid[:, i], h, bool(m))
                         for i, (axis, d, m) in enumerate(zip(axes, delta, moving))]
         if all(t.check(a.limits).feasible() for t, a in zip(trajectories, axes)):
-            return SynchronisedMove(trajectories, s_traj.samples, list(samples_alone), "line")
+            return SynchronisedMove(trajectories, s_traj.samples, "line", counts)
     raise PlanningFailed("no straight-line trajectory keeps every axis' limits under its true model")
 
 

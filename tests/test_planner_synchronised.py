@@ -15,7 +15,7 @@ from planner.errors import SampleCountBlocked
 from planner.fixed_count import plan_for_samples
 from planner.references.random_cases import random_cases
 from planner.references.sync_benchmark import compare, random_moves
-from planner.synchronised import AxisMove, synchronise
+from planner.synchronised import AxisMove, count_bound, samples_alone, synchronise
 
 THESIS = Limits.symmetric(100.0, 0.5, 2.0)
 ROBOT_LIMITS = Limits.symmetric(2000.0, 10.0, 30.0)
@@ -34,18 +34,35 @@ def _all_on_finish_within_limits(move, axes):
 
 
 def test_time_synchronised_count_is_the_slowest_axis_optimum():
-    """0.05 rad takes 106 samples alone, the asymmetric axis' 0.1 rad 156: all four end at sample 156."""
+    """0.05 rad takes 106 samples alone, the asymmetric axis' 0.1 rad 156: all four end at sample 156.
+    Only the asymmetric axis' least count is searched (the largest lower bound); the others have
+    trajectories of exactly 156 samples, so theirs cannot be larger."""
     move = synchronise(JOINT_AXES, "time")
-    assert move.samples_alone == [106, 92, 0, 156]
-    assert move.samples == max(move.samples_alone) and move.blocked == []
+    assert [c.optimum is not None for c in move.counts] == [False, False, False, True]
+    assert samples_alone(move) == [106, 92, 0, 156]
+    assert move.samples == 156 and move.blocked == []
     _all_on_finish_within_limits(move, JOINT_AXES)
+
+
+def test_an_axis_slower_than_its_bound_says_is_searched_and_sets_the_count():
+    """An axis that must brake with the weaker jerk (u_min = -2 against u_max = 100): ruckig's bound takes
+    the larger, 69 samples for 0.02 rad, but it needs 181. The thesis axis' 0.05 rad bounds at 106 and
+    is searched first; the weak axis has no trajectory of 106 samples, so its least count is searched,
+    and both end at 181."""
+    weak = AxisMove(State(0.0), State(0.02), Limits(100.0, -2.0, 0.5, -0.5, 2.0, -2.0), AxisModel(inertia=0.1))
+    axes = [weak, AxisMove(State(0.0), State(0.05), THESIS, AxisModel(inertia=0.1))]
+    move = synchronise(axes, "time")
+    assert [count_bound(c) for c in move.counts] == [69, 106]
+    assert [c.optimum is not None for c in move.counts] == [True, True]
+    assert samples_alone(move) == [181, 106] and move.samples == 181 and move.blocked == []
+    _all_on_finish_within_limits(move, axes)
 
 
 def test_straight_line_keeps_every_axis_on_the_joint_space_line():
     """Thesis 1.2: the axis with the lowest fraction sets the fraction of all; theta_i(t) = q0_i + s(t) Delta_i."""
     move = synchronise(JOINT_AXES, "line")
     _all_on_finish_within_limits(move, JOINT_AXES)
-    assert move.samples >= max(move.samples_alone)
+    assert move.samples >= max(samples_alone(move))
     theta = np.array([t.theta for t in move.trajectories])
     q0 = np.array([a.start.theta for a in JOINT_AXES])
     delta = np.array([a.finish.theta for a in JOINT_AXES]) - q0
@@ -61,7 +78,7 @@ def test_a_blocked_count_moves_the_whole_move_to_the_next_free_count():
                       AxisModel(inertia=case.inertia, tau_ext=case.tau_ext))
     axes = [moving, AxisMove(State(0.0), State(0.008), THESIS, AxisModel(inertia=0.1))]
     move = synchronise(axes, "time")
-    assert move.samples_alone == [22, 50]
+    assert samples_alone(move) == [22, 50]
     assert move.blocked == list(range(50, move.samples)) and move.samples > 70
     for samples in (50, move.samples - 1):
         with pytest.raises(SampleCountBlocked):
@@ -127,7 +144,7 @@ def test_an_axis_that_breaks_a_true_limit_is_planned_again_alone(monkeypatch):
     first, second = (1.0 - margin for margin in cartesian.TRUE_MODEL_MARGINS[:2])
     assert made[4].tau_max == pytest.approx(second * ROBOT_LIMITS.tau_max)
     assert made[1].tau_max == pytest.approx(first * ROBOT_LIMITS.tau_max)
-    assert result.move.samples == max(result.move.samples_alone)
+    assert result.move.samples == max(samples_alone(result.move))
 
 
 def test_line_mode_on_the_robot_stays_nearer_the_straight_cartesian_segment():

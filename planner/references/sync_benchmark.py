@@ -8,8 +8,11 @@ compared.
 
 Ours: `cartesian.plan_cartesian`, time-synchronised, varying dynamics
 I_i(q), tau_ext,i(q) from the robot; its plan_time_s (IK, the robot's
-parameters along the line, the four axes alone, the fixed counts and the
-correction onto the true model; not the checks after it).
+parameters along the line, the least count of the axis with the largest
+lower bound and of any other axis the common count needs, the fixed counts
+and the correction onto the true model; not the checks after it, nor the
+axes' samples_alone: those are searched after the plan, outside its
+timing, for the check below (`synchronised.samples_alone`).
 
 ruckig: the practice today, one four-DoF time-synchronised trajectory
 (`ruckig.Synchronization.Time`, `DurationDiscretization.Discrete`, so its
@@ -22,25 +25,29 @@ beforehand.
 
 Reported per move: samples (ours, ruckig), whether ours is synchronised, on
 target (plate within 1e-6 m), feasible under the true model, its count equals
-the largest samples_alone (where no count was blocked); and overall the
+the largest samples_alone (where no count was blocked; samples_alone searched
+after the timed plan); and overall the
 share of moves where ours is no longer than ruckig, the most samples ours is
 longer, the mean saving, and the median planning times.
 
 Planning time, and what it would take to get under one 0.4 ms cycle.
-Measured on seed 11's moves (about 144 samples; process time per move, the
-shared 2-core machine at load 9): the slowest axis' own least count 1.5 ms;
-the two other varying axes' least counts 2.1 ms and their fixed counts at
-the common N 2.7 ms (1.2 ms of it growing their kept paths to N, which
-recomputes them); the rotational axis (constant dynamics) 0.4 ms; the
-correction onto the true model 1.0 ms (five robot evaluations of every
-sample, 0.9 us each, and the four least-norm solves, one compiled call);
-IK, the line's parameters and the input checks 0.5 ms. Median 8.2 ms there
-(4 ms asked; 9.4 ms before the compiled correction and the one-axis retry
-of e2ba64e, run beside it), ruckig 0.012 ms. Ways down, with what each would save:
-not searching the other axes' own least counts, only N (-2 ms; their
-samples_alone, which the report gives, would be unknown); paths extended in
-place instead of recomputed (-0.6 ms); a correction whose Jacobian holds
-the joints' coupling, two robot evaluations instead of five (-0.4 ms, only
+Only the axis with the largest lower bound has its least count searched
+(`synchronised`, module docstring: the other axes' trajectories of exactly
+that count show that theirs is not larger; on seed 11's moves 198 of 200
+needed that one search, 2 a second). Process time per move, min of 3, seed
+11, the shared 2-core machine at load 5-10: median 5.2-5.5 ms, 7.7-7.8 ms
+before (every axis' least count searched, run beside it), ruckig 0.03 ms
+there. Measured before that, at load 9 (about 144 samples per move): the
+slowest axis' own least count 1.5 ms; the two other varying axes' least
+counts 2.1 ms (no longer searched) and their fixed counts at the common N
+2.7 ms (1.2 ms of it growing their kept paths to N, which recomputes them
+and now computes them fresh); the rotational axis (constant dynamics) 0.4
+ms; the correction onto the true model 1.0 ms (five robot evaluations of
+every sample, 0.9 us each, and the four least-norm solves, one compiled
+call); IK, the line's parameters and the input checks 0.5 ms. 4 ms is
+asked. Ways down, with what each would save: paths extended in place
+instead of recomputed (-0.6 ms); a correction whose Jacobian holds the
+joints' coupling, two robot evaluations instead of five (-0.4 ms, only
 with analytic derivatives: finite differences cost four evaluations, and
 each axis' own table slope alone converged slower, seven rounds against
 five, since the coupling through the other joints dominates). That still
@@ -61,6 +68,7 @@ import ruckig
 
 import robot as rb
 from planner.cartesian import PLATE_TOLERANCE, ROBOT_LIMITS, Pose, plan_cartesian
+from planner.synchronised import samples_alone
 from planner.model import Limits
 
 DEFAULT_MOVES = 200
@@ -153,10 +161,10 @@ def ruckig_samples(inp: ruckig.InputParameter, h: float = H) -> tuple[int, float
 
 def compare(robot: rb.Robot, start: Pose, finish: Pose, limits: Limits) -> SyncResult:
     """One move planned by both (module docstring)."""
-    ours = plan_cartesian(robot, start, finish, [limits] * 4, H, "time")
+    ours = plan_cartesian(robot, start, finish, [limits] * 4, H, "time")      # timed inside: plan_time_s
     samples, ruckig_time = ruckig_samples(worst_case_input(robot, start, finish, limits))
     return SyncResult(list(start.xyz) + [start.phi], list(finish.xyz) + [finish.phi], ours.move.samples,
-                      ours.move.samples_alone, ours.move.blocked, samples, ours.synchronized,
+                      samples_alone(ours.move), ours.move.blocked, samples, ours.synchronized,
                       ours.plate_error_m, ours.feasible, ours.path_deviation_mm, ours.plan_time_s, ruckig_time)
 
 
@@ -223,7 +231,7 @@ def format_report(report: dict) -> str:
         ("plate within 1e-6 m of target", f"{report['on_target_all']} (largest {report['largest_plate_error_m']:.2e} m)"),
         ("feasible under the true model", str(report["feasible_all"])),
         ("N = largest samples_alone (no count blocked)", str(report["count_is_largest_alone_all"])),
-        ("planning time, median: ours / ruckig", f"{ms(report['median_plan_time_s'])} / {ms(report['median_ruckig_time_s'])}"),
+        ("planning time (samples_alone not timed), median: ours / ruckig", f"{ms(report['median_plan_time_s'])} / {ms(report['median_ruckig_time_s'])}"),
         ("planning time, p99: ours", ms(report["p99_plan_time_s"])),
     ]
     width = max(len(name) for name, _ in rows)
