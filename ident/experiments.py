@@ -48,10 +48,12 @@ def prbs_experiment(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str |
 
 
 def oscillation_experiment(axis: ExperimentAxis, settings: OscillationSettings, out_dir: str | Path,
-                           model_path: str | Path, progress: Progress = no_progress) -> dict:
-    """Thesis 3.1 / Table 4.3: inertia per frequency; the lowest-variance one goes into the model."""
+                           model_path: str | Path, progress: Progress = no_progress, friction=None,
+                           centre_rad: float | None = None) -> dict:
+    """Thesis 3.1 / Table 4.3: inertia per frequency; the lowest-variance one goes into the model.
+    friction (drives.feedforward.FrictionMap) and centre_rad: see run_oscillation."""
     out_dir = Path(out_dir)
-    report = oscillation_summary(run_oscillation(axis, settings, out_dir, progress))
+    report = oscillation_summary(run_oscillation(axis, settings, out_dir, progress, friction, centre_rad))
     update_axis_model(model_path, inertia=report["inertia_kg_m2"],
                       identified={"inertia": f"oscillation torque (Eq. 2.26), "
                                              f"omega = {report['chosen_omega_rad_s']:.4g} rad/s"})

@@ -70,20 +70,38 @@ def oscillation_inertia(t_s, tau_motor_nm, amplitude_rad: float, omega_rad_s: fl
                               int(used.sum()))
 
 
-def fundamental_inertia(t_s, tau_motor_nm, theta_rad, omega_rad_s: float, gear: float) -> float:
-    """Inertia at the arm (kg m^2) from the torque's fundamental: Eq. 2.26 in the least-squares sense.
+HARMONICS = 7   # of the position's series the actual acceleration is taken from
 
-    Over whole periods, tau = s sin(omega t + phase) + c cos(omega t + phase) + offset with the
-    actual position's phase; I = -G s / (A omega^2). Unlike the per-sample ratio of Eq. 2.26 this
-    is blind to the torque's harmonics (friction distorts the motion: a third harmonic of 1.5 % of
-    the fundamental biases the per-sample mean by +0.8 %), to friction and viscous torque
-    (in phase with the speed, the cos term) and to a constant torque.
+
+def rigid_body_inertia(t_s, tau_motor_nm, theta_rad, omega_rad_s: float, gear: float) -> float:
+    """Inertia at the arm (kg m^2) from the actual acceleration: least squares over whole periods of
+
+        tau_motor = (I / G) theta'' + c sign(theta') + v theta' + offset
+
+    with theta'' and theta' those of the position's Fourier series (HARMONICS multiples of omega,
+    differentiated term by term: no noise amplification) and the sign of the speed from the
+    position's central differences. Unlike the per-sample ratio of Eq. 2.26 this is blind to the
+    harmonics friction puts in the motion (a third harmonic of 1.5 % of the torque biases the
+    per-sample mean by +0.8 %), and to a constant torque. Thesis 4.3 suspected the analytic
+    acceleration for its variance ("better results might be acquired if the actual acceleration was
+    used"); the friction's own regressor matters as much: where Coulomb friction sticks the arm at a
+    reversal, the reversals move against the motion's fundamental and the friction's fundamental
+    gets an in-phase part that Eq. 2.26 on the torque's fundamental alone took for inertia (on the
+    simulated light axis 4 at 30 Hz, seeds 1-4: +1.4 to +2.0 %, here +0.3 to +0.7 %; axes 1-3 at
+    10 Hz moved from +0.1..+0.5 % to 0.0..+0.4 %).
     """
     t = np.asarray(t_s, dtype=float)
-    amplitude, phase = sine_fit(t, np.asarray(theta_rad, dtype=float), omega_rad_s)
-    basis = np.column_stack((np.sin(omega_rad_s * t + phase), np.cos(omega_rad_s * t + phase), np.ones_like(t)))
-    (in_phase, _, _), *_ = np.linalg.lstsq(basis, np.asarray(tau_motor_nm, dtype=float), rcond=None)
-    return float(-gear * in_phase / (amplitude * omega_rad_s**2))
+    theta = np.asarray(theta_rad, dtype=float)
+    k = np.arange(1, HARMONICS + 1) * omega_rad_s
+    sines, cosines = np.sin(np.outer(t, k)), np.cos(np.outer(t, k))
+    series = np.column_stack((np.ones_like(t), sines, cosines))
+    coefficients, *_ = np.linalg.lstsq(series, theta, rcond=None)
+    a, b = coefficients[1:HARMONICS + 1], coefficients[HARMONICS + 1:]
+    acceleration = -(sines * k**2) @ a - (cosines * k**2) @ b
+    speed = (cosines * k) @ a - (sines * k) @ b
+    basis = np.column_stack((acceleration, np.sign(np.gradient(theta, t)), speed, np.ones_like(t)))
+    (inverse_gain, _, _, _), *_ = np.linalg.lstsq(basis, np.asarray(tau_motor_nm, dtype=float), rcond=None)
+    return float(gear * inverse_gain)
 
 
 def chosen_inertia(results: list[OscillationInertia]) -> OscillationInertia:

@@ -6,11 +6,18 @@ Per axis, in DIR/axisN/ (thesis 3.1, 3.2, 4.3-4.5):
    LS of orders 1-4 and 30 beside IV of orders 1-3, every model's residual tests on
    the third record; the current loop is the lowest-order IV model whose
    cross-correlation test passes.
-2. `oscillation`: inertia from the torque of a sine (Eq. 2.26), per frequency; at the
-   lowest-variance one, Eq. 2.26 on the torque's fundamental per period (blind to the
-   harmonics friction puts in the motion), with the standard error over the periods.
-3. `friction`: the range crossed at a low and a high speed, both ways: the
+2. `friction`: the range crossed at a low and a high speed, both ways: the
    friction map over angle and speed (drives/feedforward.py uses it).
+3. `oscillation`: inertia from the torque of a sine (Eq. 2.26), per frequency, centred
+   in the friction map's range with the map fed forward (thesis 4.3 measured the torque
+   "where friction compensation has been included"), sped up at the same peak speed on
+   an axis whose friction is large beside its inertia torque (oscillation_session:
+   Coulomb friction sticking at each reversal biased the light axis 4 by +1.5 % and
+   scattered it by 1.2 %). At the lowest-variance frequency, the rigid-body fit with the
+   actual acceleration per period (oscillation.rigid_body_inertia: friction has its own
+   regressor, the harmonics friction puts in the motion are in the acceleration), with the
+   standard error over the periods. Friction comes before it for that reason; a resumed
+   session keeps what it finds done, in either order.
 4. `pendulum`, where the rig file's `session.axes.N.pendulum` asks: a free swing.
 
 Each step writes its recordings as they are taken and its result `STEP.json`
@@ -31,6 +38,7 @@ from typing import Callable
 import numpy as np
 import yaml
 
+from drives.feedforward import friction_map
 from ident import figures
 from ident.experiment_axis import window
 from ident.experiments import oscillation_experiment, prbs_experiment
@@ -38,13 +46,14 @@ from ident.friction import averaged_over, friction_grid
 from ident.friction_session import run_map
 from ident.iv import fit_iv
 from ident.model_file import HEADER, read_axis_model, update_axis_model, write_whole
+from ident.oscillation_session import for_friction
 from ident.pendulum_session import run_free_swing
 from ident.prbs_session import chosen_entry, io_of
 from ident.recording import read_recording
 from ident.session_config import SessionSettings
 from ident.uncertainty import continuous_spread, inertia_per_period
 
-STEPS = ("prbs", "oscillation", "friction", "pendulum")
+STEPS = ("prbs", "friction", "oscillation", "pendulum")   # the oscillation feeds the friction map forward
 FRICTION_WINDOW_S = 0.02   # motion per friction-map bin, at least (12 correlation times of 100 Hz noise)
 
 
@@ -81,12 +90,12 @@ def run_axis_steps(axes: dict, settings: SessionSettings, state: SessionState, r
                 state.reused.append((node, step))
                 continue
             say(f"axis {node}: {step}")
-            results[step] = STEP_RUNS[step](axis, settings, state.out_dir / f"axis{node}", node)
+            results[step] = STEP_RUNS[step](axis, settings, state.out_dir / f"axis{node}", node, results)
             write_whole(path, json.dumps(results[step], indent=1) + "\n")
             state.taken.append((node, step))
 
 
-def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
+def _prbs(axis, settings: SessionSettings, out: Path, node: int, done: dict) -> dict:
     report = prbs_experiment(axis, settings.prbs, out, model_path(out.parent, node))
     entry = chosen_entry(report)
     why = report["chosen"]["because"]
@@ -103,8 +112,15 @@ def _prbs(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     return {"current_loop": loop, "models": models, "output_lead_samples": report["output_lead_samples"]}
 
 
-def _oscillation(axis, settings: SessionSettings, out: Path, node: int) -> dict:
-    report = oscillation_experiment(axis, settings.oscillation, out, model_path(out.parent, node))
+def _oscillation(axis, settings: SessionSettings, out: Path, node: int, done: dict) -> dict:
+    """Needs done["friction"]: its map is fed forward and its slow rows' Coulomb level picks the frequency."""
+    friction = friction_map(done["friction"], f"axis{node}/friction.json")
+    slow = np.abs(friction.speeds_rad_s) == np.min(np.abs(friction.speeds_rad_s))
+    centre = float(np.mean(friction.theta_rad[[0, -1]]))
+    oscillation = for_friction(settings.oscillation, axis.model_inertia_kg_m2(centre), axis.gear,
+                               float(np.mean(np.abs(friction.tau_nm[slow]))))
+    report = oscillation_experiment(axis, oscillation, out, model_path(out.parent, node),
+                                    friction=friction, centre_rad=centre)
     omega = report["chosen_omega_rad_s"]
     frequency = omega / (2 * np.pi)
     data, sidecar = read_recording(out / f"oscillation_{frequency:g}hz.csv")
@@ -117,7 +133,7 @@ def _oscillation(axis, settings: SessionSettings, out: Path, node: int) -> dict:
             "eq_2_26_per_sample_kg_m2": report["inertia_kg_m2"], "table": report["table"]}
 
 
-def _friction(axis, settings: SessionSettings, out: Path, node: int) -> dict:
+def _friction(axis, settings: SessionSettings, out: Path, node: int, done: dict) -> dict:
     passes = run_map(axis, settings.friction, out)
     maps = {name: averaged_over(p.friction, FRICTION_WINDOW_S) for name, p in passes.items()}
     grid = friction_grid(list(maps.values()))
@@ -126,7 +142,7 @@ def _friction(axis, settings: SessionSettings, out: Path, node: int) -> dict:
     return {**grid.as_dict(), "standard_error_nm": float(np.sqrt(np.mean(grid.standard_error_nm() ** 2)))}
 
 
-def _pendulum(axis, settings: SessionSettings, out: Path, node: int) -> dict:
+def _pendulum(axis, settings: SessionSettings, out: Path, node: int, done: dict) -> dict:
     return run_free_swing(axis, settings.pendulum[node], out).as_dict()
 
 
@@ -148,7 +164,7 @@ def write_models(state: SessionState, gears: dict) -> dict:
         update_axis_model(path, inertia=results["oscillation"]["inertia_kg_m2"], gear=gears[node],
                           current_loop=current_loop,
                           identified={"current_loop": f"{loop['method'].upper()} order {loop['order']} (PRBS)",
-                                      "inertia": "oscillation torque's fundamental (Eq. 2.26), "
+                                      "inertia": "oscillation torque, rigid-body fit (Eq. 2.25), "
                                                  f"omega = {results['oscillation']['chosen_omega_rad_s']:.4g} rad/s",
                                       "friction": "constant-speed runs, both ways, two speeds"})
         data = read_axis_model(path)   # the friction map is a grid over speeds, not ident friction's one run

@@ -7,8 +7,8 @@ ZOH d2c); the std over the draws is the 1-sigma uncertainty. The map is
 nonlinear (logarithm of the discrete poles), so drawing beats a first-order
 propagation.
 
-Inertia: Eq. 2.26 on the torque's fundamental, per whole period of the
-oscillation; the periods are independent repetitions, so the standard error
+Inertia: the rigid-body fit with the actual acceleration (oscillation.rigid_body_inertia),
+per whole period of the oscillation; the periods are independent repetitions, so the standard error
 of their mean is the std of the per-period values over sqrt(periods).
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 from ident.arx import ArxModel
 from ident.d2c import d2c_zoh
 from ident.errors import BadDataError, NoContinuousModelError
-from ident.oscillation import fundamental_inertia
+from ident.oscillation import rigid_body_inertia
 
 DRAWS = 400
 ZERO_DRAWS = 24   # each a matrix logarithm (~50 ms)
@@ -58,7 +58,7 @@ def continuous_spread(model: ArxModel, h: float, draws: int = DRAWS, seed: int =
 
 
 def inertia_per_period(t_s, tau_nm, theta_rad, omega_rad_s: float, gear: float) -> tuple[float, float, int]:
-    """(mean, standard error, periods) of the inertia from the torque's fundamental per whole period (kg m^2).
+    """(mean, standard error, periods) of the inertia from the rigid-body fit per whole period (kg m^2).
 
     t_s from the start of the full-amplitude part; theta about the centre.
     """
@@ -70,6 +70,6 @@ def inertia_per_period(t_s, tau_nm, theta_rad, omega_rad_s: float, gear: float) 
     values = []
     for k in range(periods):
         inside = (t >= t[0] + k * period_s) & (t < t[0] + (k + 1) * period_s)
-        values.append(fundamental_inertia(t[inside], tau_nm[inside], theta_rad[inside], omega_rad_s, gear))
+        values.append(rigid_body_inertia(t[inside], tau_nm[inside], theta_rad[inside], omega_rad_s, gear))
     values = np.array(values)
     return float(values.mean()), float(values.std(ddof=1) / np.sqrt(periods)), periods

@@ -1,9 +1,9 @@
-"""ident/uncertainty.py and the fundamental-torque inertia: what the session reports beside each value."""
+"""ident/uncertainty.py and the rigid-body inertia fit: what the session reports beside each value."""
 import numpy as np
 import pytest
 
 from ident.arx import ArxModel
-from ident.oscillation import fundamental_inertia, oscillation_inertia
+from ident.oscillation import oscillation_inertia, rigid_body_inertia
 from ident.uncertainty import continuous_spread, inertia_per_period
 
 GEAR, INERTIA = 33.0, 0.275
@@ -18,12 +18,12 @@ def distorted_oscillation(third_harmonic: float, periods: int = 6, h: float = 4e
     return t, INERTIA * acceleration / GEAR, theta
 
 
-def test_the_torques_fundamental_is_blind_to_the_harmonics_that_bias_eq_2_26():
+def test_the_rigid_body_fit_is_blind_to_the_harmonics_that_bias_eq_2_26():
     # a third harmonic of 1.5 % in the torque (as friction leaves in the simulated rig's motion)
     t, tau, theta = distorted_oscillation(0.015 / 9)
     per_sample = oscillation_inertia(t, tau, AMPLITUDE, OMEGA, GEAR, theta_rad=theta).mean
     assert per_sample / INERTIA - 1 > 0.007                     # Eq. 2.26 per sample: +0.8 %
-    assert fundamental_inertia(t, tau, theta, OMEGA, GEAR) == pytest.approx(INERTIA, rel=1e-6)
+    assert rigid_body_inertia(t, tau, theta, OMEGA, GEAR) == pytest.approx(INERTIA, rel=1e-6)
     mean, error, periods = inertia_per_period(t, tau, theta, OMEGA, GEAR)
     assert periods == 6 and mean == pytest.approx(INERTIA, rel=1e-6) and error < 1e-9
 

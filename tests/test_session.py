@@ -41,7 +41,7 @@ def test_the_default_simulated_rig_is_not_the_drive_defaults():
 
 @pytest.fixture(scope="module")
 def interrupted_then_resumed(tmp_path_factory):
-    """The session stopped by Ctrl-C in its friction step, then run again with the same --out."""
+    """The session stopped by Ctrl-C in its oscillation step (after PRBS and friction), run again with the same --out."""
     out = tmp_path_factory.mktemp("session")
     rig = out / "rig-in.yaml"
     rig.write_text(RIG)
@@ -51,7 +51,7 @@ def interrupted_then_resumed(tmp_path_factory):
         raise KeyboardInterrupt
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setitem(session.STEP_RUNS, "friction", ctrl_c)
+        patch.setitem(session.STEP_RUNS, "oscillation", ctrl_c)
         code = main(args)
     interrupted = json.loads((out / "s" / "session.json").read_text())
     report_then = (out / "s" / "report.md").read_text()
@@ -61,7 +61,7 @@ def interrupted_then_resumed(tmp_path_factory):
 def test_an_interrupted_session_keeps_its_recordings_and_reports_what_was_done(interrupted_then_resumed):
     code, interrupted, report, out, _ = interrupted_then_resumed
     assert code == 130 and interrupted["status"] == "interrupted: KeyboardInterrupt"
-    assert interrupted["axes"]["1"]["steps"] == ["oscillation", "prbs"]
+    assert interrupted["axes"]["1"]["steps"] == ["friction", "prbs"]
     assert "interrupted" in report and "axis 1 prbs" in report
     data, sidecar = read_recording(out / "axis1" / "prbs_3.csv")
     assert sidecar["status"] == "complete" and len(data["tau_nm"]) == 10000
@@ -81,8 +81,8 @@ def test_resuming_takes_only_what_is_missing(resumed):
     assert result["status"] == "complete"
     assert (out / "axis1" / "prbs_1.csv").stat().st_mtime_ns == stamp     # not taken again
     report = (out / "report.md").read_text()
-    assert "Kept from an earlier run (not taken again): axis 1 prbs, axis 1 oscillation" in report
-    assert "Taken in this run: axis 1 friction" in report
+    assert "Kept from an earlier run (not taken again): axis 1 prbs, axis 1 friction" in report
+    assert "Taken in this run: axis 1 oscillation" in report
 
 
 def test_the_session_finds_the_true_axis(resumed):
@@ -95,6 +95,34 @@ def test_the_session_finds_the_true_axis(resumed):
     assert len(axis["current_loop"]["poles_std_rad_s"]) == 2
     assert truth["friction_relative_error"] <= 0.20
     assert len(axis["friction_map"]["speeds_rad_s"]) == 4
+
+
+LIGHT_AXIS_RIG = """
+timeouts: {sdo_s: 5.0, state_change_s: 5.0, monitor_s: 10.0}
+axes:
+  - {node_id: 4, name: middle, inertia: 0.0225}
+sim:
+  node_ids: [4]
+  seed: 7
+session:
+  prbs: {samples: 10000}
+  friction: {start_rad: -0.05, end_rad: 0.05}
+"""
+
+
+def test_the_light_axis_4_is_found_within_2_percent_on_a_seed_the_demo_does_not_use(tmp_path):
+    """Must-show 1 on the IRB 340's middle axis (0.028 kg m^2): its 0.06 Nm of Coulomb friction is 75 % of
+    the inertia torque of the thesis' 10 Hz oscillation, and the arm sticks at each reversal. Oscillated
+    at three times the frequency (the same peak speed), friction fed forward, and fitted with the actual
+    acceleration and a friction regressor, it is within 2 % (seed 7: +0.65 %; at 6c75107, 10 Hz and Eq. 2.26
+    on the torque's fundamental: +2.92 %)."""
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(LIGHT_AXIS_RIG)
+    assert main(["session", "--sim", "--config", str(rig), "--out", str(tmp_path / "s"), "--json"]) == 0
+    result = json.loads((tmp_path / "s" / "session.json").read_text())
+    oscillation = json.loads((tmp_path / "s" / "axis4" / "oscillation.json").read_text())
+    assert oscillation["chosen_omega_rad_s"] > 2 * np.pi * 20
+    assert abs(result["axes"]["4"]["truth"]["inertia_error"]) <= 0.02
 
 
 def test_order_2_ls_is_flagged_by_the_cross_correlation_test_and_iv_passes(resumed):
@@ -208,7 +236,7 @@ def test_the_current_loop_is_the_simplest_iv_model_the_tests_accept():
 
 def test_a_rig_that_stops_answering_leaves_the_finished_steps_and_a_report(capsys, tmp_path, monkeypatch):
     """Must-show 6, the drive gone (as when the simulated rig's process is killed): one line, exit 1,
-    the PRBS step kept for the next run, the report saying where it stopped."""
+    the PRBS and friction steps kept for the next run, the report saying where it stopped."""
     from drives.errors import NodeNotResponding
 
     def gone(*_):
@@ -220,8 +248,8 @@ def test_a_rig_that_stops_answering_leaves_the_finished_steps_and_a_report(capsy
     assert main(["session", "--sim", "--config", str(rig), "--out", str(tmp_path / "s")]) == 1
     assert capsys.readouterr().err.strip().count("\n") == 0
     result = json.loads((tmp_path / "s" / "session.json").read_text())
-    assert result["status"].startswith("interrupted: NodeNotResponding") and result["axes"]["1"]["steps"] == ["prbs"]
-    assert (tmp_path / "s" / "axis1" / "prbs.json").exists()
+    assert result["status"].startswith("interrupted: NodeNotResponding") and result["axes"]["1"]["steps"] == ["friction", "prbs"]
+    assert (tmp_path / "s" / "axis1" / "friction.json").exists()
     assert "node 1 did not answer" in (tmp_path / "s" / "report.md").read_text()
 
 
