@@ -118,7 +118,7 @@ class AxisCounts:
         if rest_finish and at_rest(x0, problem) and x0[0] == finish[0]:
             return sampled(x0, np.zeros(n), h, *table)    # nothing to move: hold
         self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n, problem)
-        rows = candidates(self.search, n, problem, rest_finish, False, True)
+        rows = candidates(self.search, n, problem, rest_finish, True)
         above, below = closest_pair(rows, finish[0])
         if above < 0:
             return None

@@ -90,7 +90,7 @@ def lock_to_first_constant(x0, finish, h, limits, theta0, dtheta, k_table, c_tab
         if source < 2:
             rows = found_rows(search, n, problem, rest_finish, source == 1)
         else:
-            rows = candidates(search, n, problem, rest_finish, False, True)
+            rows = candidates(search, n, problem, rest_finish, True)
         above, below = closest_pair(rows, finish[0])
         if above >= 0:
             u, patch_index = blend(rows[above], rows[below], held_controls(n, rows[above], search),
@@ -115,14 +115,12 @@ def trivial_controls(problem):
 
 
 @njit(cache=True)
-def candidates(search, n, problem, rest_finish, first_found, every_side):
+def candidates(search, n, problem, rest_finish, every_side):
     """Rows [count, patch...] of the patches that may bracket the finish in n samples.
 
     The patches of n samples and, for a rest finish, those of n - 1 samples held
     one sample at the finish (the neighbours of the thesis' two backward paths,
-    Fig. 3.7). first_found: for the n samples, the search's early-stopped scan
-    will do if there is one (its patch reaches the finish, not necessarily the
-    nearest). every_side: the patches of both sides, not only the finish's.
+    Fig. 3.7). every_side: the patches of both sides, not only the finish's.
     """
     side = 0 if every_side else direction(problem)
     rows = np.empty((4 * COMBINATIONS, 1 + PATCH_FIELDS))
@@ -130,11 +128,7 @@ def candidates(search, n, problem, rest_finish, first_found, every_side):
     for count in (n, n - 1):
         if count == n - 1 and not (rest_finish and n > 2):
             continue
-        kept = False
-        if first_found and rest_finish and count == n:
-            kept, hi, lo = cached_scan(search, count, side, FIRST_FOUND)
-        if not kept:
-            hi, lo = patches(search, count, side, 0, problem)
+        hi, lo = patches(search, count, side, 0, problem)
         found = _add_rows(rows, found, count, hi, lo)
     return rows[:found]
 

@@ -210,7 +210,7 @@ def nearest_pair(search, n, problem, rest_finish, every_side, refine):
     for both in (False, True):
         if both and not every_side:
             break
-        rows = candidates(search, n, problem, rest_finish, False, both)
+        rows = candidates(search, n, problem, rest_finish, both)
         above, below = closest_pair(rows, problem.finish[0])
         if refine and above >= 0:
             exact = np.empty_like(rows)
