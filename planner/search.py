@@ -90,7 +90,7 @@ from planner.duration_bound import relaxations_allow
 from planner.patches import (ALL_BACKWARD, ALL_FORWARD, BACKWARD_FRAMES, COMBINATIONS, DOWN_BACKWARD,
                              DOWN_FORWARD, FORWARD_FRAMES, PATCH_FIELDS, REFLECTIONS, UP_BACKWARD, UP_FORWARD,
                              best_patches)
-from planner.steps import k_c_at, landing_and_touching
+from planner.steps import k_c_at, push_path
 
 MAX_SAMPLES = 2_000_000
 # A search looks at a handful of sample counts at a time; older scans are recomputed if asked for.
@@ -98,17 +98,6 @@ CACHE_SLOTS = 16
 MIN_LENGTH = 16  # samples of path allocated at least
 COMPLETE = 0
 FIRST_FOUND = 1
-
-
-def _touching_twins(frames):
-    """For each frame (m, r, landing), the index of the frame of the same (m, r) that touches the
-    velocity limit: a landing path computes it too (`steps.landing_and_touching`)."""
-    return np.array([next(j for j, other in enumerate(frames)
-                          if other[0] == frame[0] and other[1] == frame[1] and other[2] == 0) for frame in frames])
-
-
-FORWARD_TOUCHING = _touching_twins(FORWARD_FRAMES)
-BACKWARD_TOUCHING = _touching_twins(BACKWARD_FRAMES)
 
 Problem = namedtuple("Problem", "x0 finish h limits theta0 dtheta k_table c_table tol mirrored")
 Search = namedtuple("Search", "fwd fwd_u bwd bwd_u done scans")
@@ -205,21 +194,17 @@ def _compute_side(search, side, problem):
         if done[index] or (side != 0 and side != 1 - 2 * index):
             continue
         forward_set, backward_set = side_sets(1 - 2 * index)
-        # each set holds both approaches of its frames: a landing frame computes its touching twin too
         for i in forward_set:
             frame = FORWARD_FRAMES[i]
-            if frame[2] > 0:
-                t = FORWARD_TOUCHING[i]
-                fwd[i], fwd_u[i], fwd[t], fwd_u[t] = landing_and_touching(x0, length, frame[0], frame[1], h, limits,
-                                                                          theta0, dtheta, k_table, c_table)
+            fwd[i], fwd_u[i] = push_path(x0, length, frame[0], frame[1], h, limits, theta0, dtheta,
+                                         k_table, c_table, frame[2] > 0)
         for i in backward_set:
             frame = BACKWARD_FRAMES[i]
             if problem.mirrored:
                 _reflect(fwd, fwd_u, REFLECTIONS[i], bwd, bwd_u, i, x0[0], finish[0])
-            elif frame[2] > 0:
-                t = BACKWARD_TOUCHING[i]
-                bwd[i], bwd_u[i], bwd[t], bwd_u[t] = landing_and_touching(finish, length, frame[0], frame[1], h,
-                                                                          limits, theta0, dtheta, k_table, c_table)
+            else:
+                bwd[i], bwd_u[i] = push_path(finish, length, frame[0], frame[1], h, limits, theta0, dtheta,
+                                             k_table, c_table, frame[2] > 0)
         done[index] = True
 
 

@@ -208,16 +208,6 @@ def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
 
 
 @njit(cache=True, inline="always")
-def control_range(tau, h, u_lo, u_hi, tau_lo, tau_hi):
-    """(top, bottom): the u limits narrowed to those that keep the torque limits at the next sample."""
-    top = min(u_hi, (tau_hi - tau) * (1.0 / h))
-    bottom = max(u_lo, (tau_lo - tau) * (1.0 / h))
-    if top < bottom:
-        top = bottom
-    return top, bottom
-
-
-@njit(cache=True, inline="always")
 def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landing):
     """The largest u that keeps every limit, now and in the braking it commits to.
 
@@ -226,7 +216,10 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     the velocity limit by the largest u whose braking (`velocity_peak`) still
     peaks at or below w_hi; the peak grows monotonically with u.
     """
-    top, bottom = control_range(tau, h, u_lo, u_hi, tau_lo, tau_hi)
+    top = min(u_hi, (tau_hi - tau) * (1.0 / h))
+    bottom = max(u_lo, (tau_lo - tau) * (1.0 / h))
+    if top < bottom:
+        top = bottom
     if velocity_peak(omega, tau, top, h, k, c, u_lo, tau_lo, landing) <= w_hi:
         return top
     if velocity_peak(omega, tau, bottom, h, k, c, u_lo, tau_lo, landing) > w_hi:
@@ -323,67 +316,18 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     step between states[i] and states[i+1] (for r = -1 that step runs backward:
     states[i+1] is the earlier sample).
     """
-    states = np.empty((n + 1, 3))
-    controls = np.empty(n)
-    states[0, 0] = x0[0]
-    states[0, 1] = x0[1]
-    states[0, 2] = x0[2]
-    _push(states, controls, 0, m, r, h, limits, theta0, dtheta, k_table, c_table, landing, False)
-    return states, controls
-
-
-@njit(cache=True)
-def landing_and_touching(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table):
-    """`push_path` of frame (m, r) from x0 with landing True and with landing False, as
-    (states, controls, states, controls): the touching path branches off the landing one.
-
-    Why it is exact. Both policies run the same arithmetic on the same state and
-    differ only in the u they choose (`push_up_control`: the landing flag reaches
-    only `velocity_peak` and the roots of its peak) and in the landing path's
-    cruise branch. So while the touching policy chooses the landing path's
-    control at its state, and the landing path does not cruise there, the touching
-    path's next state is the landing path's, bit for bit: the same step of the same
-    floats. Whether it does is asked while the landing path is stepped: both take
-    `top` wherever its peak stays within w_hi, so one more `velocity_peak` (most of
-    its terms shared) answers where the landing path took top, the usual case on a
-    long move's way to the limit; elsewhere the touching control is computed whole
-    and compared. A touching path that touches the limit between samples lands
-    from then on: the landing policy from the same state, so the rest of it is the
-    landing path too. From the first sample where the controls differ, or the
-    landing path cruises, the touching path is stepped on its own (`_push`), from
-    the shared state (the frame state is the stored real one times m or m r = +-1,
-    exact).
-    """
-    states = np.empty((n + 1, 3))
-    controls = np.empty(n)
-    states[0, 0] = x0[0]
-    states[0, 1] = x0[1]
-    states[0, 2] = x0[2]
-    shared = _push(states, controls, 0, m, r, h, limits, theta0, dtheta, k_table, c_table, True, True)
-    touching = np.empty((n + 1, 3))
-    touching_u = np.empty(n)
-    touching[:shared + 1] = states[:shared + 1]
-    touching_u[:shared] = controls[:shared]
-    if shared < n:
-        _push(touching, touching_u, shared, m, r, h, limits, theta0, dtheta, k_table, c_table, False, False)
-    return states, controls, touching, touching_u
-
-
-@njit(cache=True)
-def _push(states, controls, start, m, r, h, limits, theta0, dtheta, k_table, c_table, landing, track):
-    """Samples start+1.. of `push_path` into states and controls, from the real state states[start].
-
-    track (with landing): also returns how many samples the touching path shares with
-    this one (`landing_and_touching`); else the path's length.
-    """
-    shared = controls.shape[0]
     u_lo, u_hi, t_lo, t_hi, w_lo, w_hi = frame_limits(limits, m, r)
     su = m * r
-    theta = m * states[start, 0]
-    omega = su * states[start, 1]
-    tau = m * states[start, 2]
+    states = np.empty((n + 1, 3))
+    controls = np.empty(n)
+    theta = m * x0[0]
+    omega = su * x0[1]
+    tau = m * x0[2]
+    states[0, 0] = x0[0]
+    states[0, 1] = x0[1]
+    states[0, 2] = x0[2]
     constant = k_table.shape[0] == 1
-    for i in range(start, controls.shape[0]):
+    for i in range(n):
         # a varying step (`rk4_step`) weighs the parameters along it, most at its middle: the
         # policy holds those there (a backward step holding the ones at its start chatters in cruise)
         middle = theta if constant else theta + 0.5 * omega * h
@@ -393,8 +337,6 @@ def _push(states, controls, start, m, r, h, limits, theta0, dtheta, k_table, c_t
             # landed on the velocity limit: one rounding-sized control puts the torque on zero
             # acceleration exactly, then the policy holds u = 0 (cruise) and the remaining samples
             # follow in closed form (no acceleration that creeps past w_hi, nor tiny controls that chase it)
-            if track:
-                shared = i
             u = -(tau + c) * (1.0 / h)
             theta, omega, _ = zoh_step(theta, omega, tau, u, h, k, c)
             tau = -c
@@ -409,12 +351,6 @@ def _push(states, controls, start, m, r, h, limits, theta0, dtheta, k_table, c_t
             _cruise(states, controls, i + 1, theta, omega, tau, h, k, c, m, su)
             break
         u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
-        if track:
-            top, _ = control_range(tau, h, u_lo, u_hi, t_lo, t_hi)
-            if not (u == top and velocity_peak(omega, tau, top, h, k, c, u_lo, t_lo, False) <= w_hi) and \
-                    push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, False) != u:
-                shared = i
-                track = False
         accelerating = tau + c > 0.0
         if constant:
             # the same step as frame_step's for constant dynamics; calling that here, where its RK4
@@ -426,14 +362,11 @@ def _push(states, controls, start, m, r, h, limits, theta0, dtheta, k_table, c_t
             # touched the limit between samples: from here settle onto it, landing at a sample,
             # rather than bounce under it
             landing = True
-        if track and accelerating and tau + c < 0.0 and omega > w_lo:
-            # the touching path touched the limit here: it lands from now on, as this path does
-            track = False
         states[i + 1, 0] = m * theta
         states[i + 1, 1] = su * omega
         states[i + 1, 2] = m * tau
         controls[i] = su * u
-    return shared
+    return states, controls
 
 
 @njit(cache=True)
