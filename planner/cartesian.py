@@ -359,22 +359,17 @@ def simulate_with(x0, u, h, k, c):
     return x
 
 
-def _true_end_error(trajectories, axes, k, c, h) -> float:
-    return max(float(np.max(np.abs(simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])[-1]
-                                   - a.finish.as_array())))
-               for i, (t, a) in enumerate(zip(trajectories, axes)))
-
-
 def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan_time) -> CartesianMove:
     """The move's checks on the robot: true-model re-simulation, workspace, deviation, ranges.
 
     parameters: (q, k, c) of `onto_true_model` at the move's samples."""
     h = move.trajectories[0].h
     q, k, c = parameters
-    ends, violations = [], []
+    ends, end_errors, violations = [], [], []
     for i, (t, a) in enumerate(zip(move.trajectories, axes)):
         x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])
         ends.append(x[-1, 0])
+        end_errors.append(float(np.max(np.abs(x[-1] - a.finish.as_array()))))
         violations.append(check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
     plate = rb.fk(robot, q)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
@@ -389,7 +384,7 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
     return CartesianMove(
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
-        true_end_error_rad=_true_end_error(move.trajectories, axes, k, c, h), true_limit_violation=max(violations),
+        true_end_error_rad=max(end_errors), true_limit_violation=max(violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
         plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
         tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits),
