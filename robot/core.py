@@ -56,9 +56,15 @@ def dot3(a, b):
 def matvec3(m, v):
     """m v for a 3x3 matrix m."""
     out = np.empty(3)
+    matvec3_into(m, v, out)
+    return out
+
+
+@njit(cache=True)
+def matvec3_into(m, v, out):
+    """out = m v (into the caller's array, see `elbow`)."""
     for r in range(3):
         out[r] = m[r, 0] * v[0] + m[r, 1] * v[1] + m[r, 2] * v[2]
-    return out
 
 
 @njit(cache=True)
@@ -120,8 +126,13 @@ def ik_point(par, p, theta):
 def fk_point(par, theta, p):
     """The plate position p (m) as the lower of the two intersections of the three spheres
     of radius r2 about the elbows moved in by r3; returns the status."""
+    return fk_into(par, theta, p, np.empty((9, 3)))
+
+
+@njit(cache=True)
+def fk_into(par, theta, p, work):
+    """`fk_point` with its scratch rows given (9, 3): the three sphere centres, an elbow (3 rows), ex, ey, ez."""
     r2, r3 = par[R2], par[R3]
-    work = np.empty((9, 3))    # rows: the three sphere centres, an elbow (3 rows), ex, ey, ez
     c, e, ex, ey, ez = work[0:3], work[3:6], work[6], work[7], work[8]
     for i in range(3):
         elbow(par, i, theta[i], e)
@@ -160,6 +171,13 @@ def fk_point(par, theta, p):
 def inverse3(a):
     """The inverse of a 3x3 matrix by cofactors (no LAPACK call in the plant's inner loop)."""
     inv = np.empty((3, 3))
+    inverse3_into(a, inv)
+    return inv
+
+
+@njit(cache=True)
+def inverse3_into(a, inv):
+    """inv = a^-1 (into the caller's array, see `elbow`)."""
     inv[0, 0] = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
     inv[0, 1] = a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]
     inv[0, 2] = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
@@ -173,7 +191,6 @@ def inverse3(a):
     for r in range(3):
         for c in range(3):
             inv[r, c] = inv[r, c] / det
-    return inv
 
 
 @njit(cache=True)
@@ -182,13 +199,19 @@ def constraint(par, theta, p):
     a = np.empty((3, 3))
     b = np.empty(3)
     elbows = np.empty((3, 3, 3))
+    constraint_into(par, theta, p, a, b, elbows)
+    return a, b, elbows
+
+
+@njit(cache=True)
+def constraint_into(par, theta, p, a, b, elbows):
+    """`constraint` into the caller's arrays (see `elbow`)."""
     for i in range(3):
         e = elbows[i]
         elbow(par, i, theta[i], e)
         for k in range(3):
             a[i, k] = p[k] + par[R3] * DIRECTIONS[i, k] - e[0, k]
         b[i] = dot3(a[i], e[1])
-    return a, b, elbows
 
 
 @njit(cache=True)
@@ -261,23 +284,41 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
     tau = M q'' + bias; bias = Coriolis and centrifugal + gravity. q = (theta_1..3, phi).
     Returns the plate position's status (FK_OK or FK_NO_INTERSECTION: then all NaN).
     """
+    return mass_bias_into(par, q, qd, m_mat, bias, grav, workspace())
+
+
+@njit(cache=True)
+def workspace():
+    """Scratch arrays of one `mass_bias_into` pass, allocated once for a loop over samples (small arrays cost
+    more than the arithmetic, see `elbow`): 3-vectors (9, 3), 3x3 matrices (6, 3, 3), elbows (3, 3, 3) and
+    `fk_into`'s rows (9, 3)."""
+    return np.empty((9, 3)), np.empty((6, 3, 3)), np.empty((3, 3, 3)), np.empty((9, 3))
+
+
+@njit(cache=True)
+def mass_bias_into(par, q, qd, m_mat, bias, grav, work):
+    """`mass_bias` with its scratch arrays given (`workspace`)."""
+    vectors, matrices, elbows, fk_rows = work
+    p, b, pd, c, ap, acc, n, nd, an = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4], vectors[5],
+                                       vectors[6], vectors[7], vectors[8])
+    a, a_inv, jp, jac, proj, jn = matrices[0], matrices[1], matrices[2], matrices[3], matrices[4], matrices[5]
     m_mat[:] = 0.0
     bias[:] = 0.0
     grav[:] = 0.0
     theta = q[:3]
     thd = qd[:3]
-    p = np.empty(3)
-    if fk_point(par, theta, p) != FK_OK:
+    if fk_into(par, theta, p, fk_rows) != FK_OK:
         m_mat[:] = np.nan
         bias[:] = np.nan
         grav[:] = np.nan
         return FK_NO_INTERSECTION
     g = par[GRAV]
-    a, b, elbows = constraint(par, theta, p)
-    a_inv = inverse3(a)
-    jp = a_inv * b
-    pd = matvec3(jp, thd)
-    c = np.empty(3)
+    constraint_into(par, theta, p, a, b, elbows)
+    inverse3_into(a, a_inv)
+    for r in range(3):
+        for col in range(3):
+            jp[r, col] = a_inv[r, col] * b[col]
+    matvec3_into(jp, thd, pd)
     for i in range(3):
         # |L_i'|^2 with L_i' = p' - E_i' theta_i', element by element (no temporaries: this runs per sample)
         ld2 = 0.0
@@ -285,12 +326,11 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
             ld = pd[r] - elbows[i, 1, r] * thd[i]
             ld2 += ld * ld
         c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - ld2
-    ap = matvec3(a_inv, c)
+    matvec3_into(a_inv, c, ap)
     _add_point(m_mat, bias, grav, par[PL_M], jp, ap, g, True)
     frac = par[LA_C]
     rod_rotation = par[LA_I] / (par[R2] * par[R2])
-    jac = np.empty((3, 3))      # one point's J and a, refilled per point
-    acc = np.empty(3)
+    # jac, acc: one point's J and a, refilled per point
     for i in range(3):
         # the elbow's J has one column, E_i' in column i; its a = E_i'' theta_i'^2
         rate2 = thd[i] * thd[i]
@@ -309,25 +349,21 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
         bias[i] += arm_lift
         grav[i] += arm_lift
     # telescopic middle axis along n = (p - U) / l_m
-    n = np.empty(3)
     n[0], n[1], n[2] = p[0], p[1] - par[TOP_Y], p[2]
     length = math.sqrt(dot3(n, n))
     for r in range(3):
         n[r] = n[r] / length
-    proj = np.empty((3, 3))
     for r in range(3):
         for col in range(3):
             proj[r, col] = ((1.0 if r == col else 0.0) - n[r] * n[col]) / length
-    jn = np.empty((3, 3))
     for col in range(3):
         for r in range(3):
             jn[r, col] = proj[r, 0] * jp[0, col] + proj[r, 1] * jp[1, col] + proj[r, 2] * jp[2, col]
     ld = dot3(n, pd)
-    nd = np.empty(3)
     for r in range(3):
         nd[r] = (pd[r] - ld * n[r]) / length
     nd_pd = dot3(nd, pd)
-    an = matvec3(proj, ap)
+    matvec3_into(proj, ap, an)
     for r in range(3):
         an[r] = an[r] - (nd_pd * n[r] + 2.0 * ld * nd[r]) / length
     for r in range(3):
@@ -396,8 +432,9 @@ def mass_bias_many(par, q, qd):
     m_mat = np.empty((n, 4, 4))
     bias = np.empty((n, 4))
     grav = np.empty((n, 4))
+    work = workspace()
     for k in range(n):
-        mass_bias(par, q[k], qd[k], m_mat[k], bias[k], grav[k])
+        mass_bias_into(par, q[k], qd[k], m_mat[k], bias[k], grav[k], work)
     return m_mat, bias, grav
 
 
@@ -411,8 +448,9 @@ def inertia_gravity_many(par, q):
     m_mat = np.empty((4, 4))
     bias = np.empty(4)
     at_rest = np.zeros(4)
+    work = workspace()
     for k in range(n):
-        mass_bias(par, q[k], at_rest, m_mat, bias, grav[k])
+        mass_bias_into(par, q[k], at_rest, m_mat, bias, grav[k], work)
         for i in range(4):
             inertia[k, i] = m_mat[i, i]
     return inertia, grav
