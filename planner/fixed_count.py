@@ -46,8 +46,14 @@ as blocked for this model.
 `AxisCounts` keeps one axis' search between the counts it is asked for, so a
 synchroniser that plans an axis for its least count and then for the common
 one (or the next ones, past a blocked count) grows the paths it has instead
-of computing them again; and it keeps the least count's trajectory once
-planned, so a synchroniser and a report that both need it plan it once.
+of computing them again; and it keeps the least count's trajectory, and
+each count's trajectory (or that the count is blocked), once planned, so a
+synchroniser and a report that both need it, or a synchroniser's second pass
+at the same count (`cartesian`: another axis drawn in by the next margin),
+plan it once. The plan of a count depends only on the axis' move, its limits
+and the range its varying table covers (`varying_plan.VaryingAxis` widens it
+once, where a trajectory overshoots): kept per range, the kept plan is the
+one planned again would be.
 
 Checked against the LP discrete optimum (exactly-N feasibility) in
 tests/test_planner_fixed_count.py.
@@ -79,6 +85,7 @@ class AxisCounts:
         self.varying = VaryingAxis(start, finish, limits, model, FINISH_TOLERANCE, self.table) if model.varying else None
         self.search = None
         self.optimum = None      # the time-optimal trajectory, once `least` has planned it
+        self.counts = {}         # (samples, table widened): its trajectory (None: blocked), once planned
 
     def least(self) -> Trajectory:
         """The time-optimal trajectory (`plan`; a varying axis' search is kept for the counts after), planned
@@ -97,18 +104,25 @@ class AxisCounts:
         samples = int(samples)
         if samples < 2:
             return _shortest_if(samples, self.start, self.finish, self.limits, self.model)
+        key = (samples, self.varying is not None and self.varying.wide)
+        if key not in self.counts:
+            self.counts[key] = self._planned(samples)
+        if self.counts[key] is None:
+            raise SampleCountBlocked(samples, f"no trajectory from {self.start} to {self.finish} of exactly "
+                                              f"{samples} samples")
+        return self.counts[key]
+
+    def _planned(self, samples: int):
+        """The trajectory of exactly `samples` (>= 2) samples, or None where that count is blocked."""
         if self.varying is not None:
             found = self.varying.at_count(samples)
-            if found is not None:
-                return trajectory_from_rows(found[0], found[1], self.model.h)
-        else:
-            rows = self._constant_rows(samples)
-            if rows is not None:
-                trajectory = trajectory_from_rows(rows, 0, self.model.h)
-                if ends_on(trajectory, self.finish, self.limits) and trajectory.check(self.limits).feasible():
-                    return trajectory
-        raise SampleCountBlocked(samples, f"no trajectory from {self.start} to {self.finish} of exactly {samples} "
-                                          f"samples")
+            return None if found is None else trajectory_from_rows(found[0], found[1], self.model.h)
+        rows = self._constant_rows(samples)
+        if rows is None:
+            return None
+        trajectory = trajectory_from_rows(rows, 0, self.model.h)
+        feasible = ends_on(trajectory, self.finish, self.limits) and trajectory.check(self.limits).feasible()
+        return trajectory if feasible else None
 
     def _constant_rows(self, n: int):
         """Rows (7, n + 1) of `steps.sampled` for the interpolated pair of n samples (module docstring), or None."""

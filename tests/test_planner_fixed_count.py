@@ -5,7 +5,7 @@ import pytest
 
 from planner import AxisModel, Limits, State, plan
 from planner.errors import SampleCountBlocked
-from planner.fixed_count import plan_for_samples
+from planner.fixed_count import AxisCounts, plan_for_samples
 from planner.model_file import load_model
 from planner.references.discrete_optimum import input_for_samples
 from planner.references.random_cases import random_cases
@@ -81,3 +81,21 @@ def test_varying_dynamics_exact_count_keeps_the_true_limits():
     samples = int(1.2 * least)
     trajectory = plan_for_samples(start, finish, limits, model, samples)
     _ends_on_finish_within_limits(trajectory, finish, limits, samples)
+
+
+def test_a_count_asked_for_again_is_the_kept_plan():
+    """AxisCounts plans a count once (a synchroniser's second pass asks for the same count again): the second
+    answer is the first trajectory, not planned again; a blocked count stays blocked."""
+    model, _ = load_model("examples/gravity_axis.yaml")
+    limits = Limits.symmetric(2000.0, 10.0, 30.0)
+    counts = AxisCounts(State(0.0, 0.0, -model.tau_ext(0.0)), State(1.0, 0.0, -model.tau_ext(1.0)), limits, model)
+    least = counts.least().samples
+    planned = []
+    at_count = counts.varying.at_count
+    counts.varying.at_count = lambda n: planned.append(n) or at_count(n)
+    first = counts.exactly(least + 7)
+    assert counts.exactly(least + 7) is first and planned == [least + 7]
+    for _ in range(2):
+        with pytest.raises(SampleCountBlocked):
+            counts.exactly(least - 1)
+    assert planned == [least + 7, least - 1]
