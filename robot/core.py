@@ -126,18 +126,26 @@ def ik_point(par, p, theta):
 def fk_point(par, theta, p):
     """The plate position p (m) as the lower of the two intersections of the three spheres
     of radius r2 about the elbows moved in by r3; returns the status."""
-    return fk_into(par, theta, p, np.empty((9, 3)))
+    return fk_into(par, theta, p, np.empty((6, 3)), np.empty((3, 3, 3)))
 
 
 @njit(cache=True)
-def fk_into(par, theta, p, work):
-    """`fk_point` with its scratch rows given (9, 3): the three sphere centres, an elbow (3 rows), ex, ey, ez."""
-    r2, r3 = par[R2], par[R3]
-    c, e, ex, ey, ez = work[0:3], work[3:6], work[6], work[7], work[8]
+def elbows_into(par, theta, elbows):
+    """Fill elbows (3, 3, 3): every arm's rows of `elbow`."""
     for i in range(3):
-        elbow(par, i, theta[i], e)
+        elbow(par, i, theta[i], elbows[i])
+
+
+@njit(cache=True)
+def fk_into(par, theta, p, work, elbows):
+    """`fk_point` with its scratch rows given (6, 3: the three sphere centres, ex, ey, ez); fills elbows
+    (`elbows_into`) on the way, for `constraint_into` at the same pose."""
+    r2, r3 = par[R2], par[R3]
+    c, ex, ey, ez = work[0:3], work[3], work[4], work[5]
+    elbows_into(par, theta, elbows)
+    for i in range(3):
         for k in range(3):
-            c[i, k] = e[0, k] - r3 * DIRECTIONS[i, k]
+            c[i, k] = elbows[i, 0, k] - r3 * DIRECTIONS[i, k]
     for k in range(3):
         ex[k] = c[1, k] - c[0, k]
     dist = math.sqrt(dot3(ex, ex))
@@ -199,16 +207,16 @@ def constraint(par, theta, p):
     a = np.empty((3, 3))
     b = np.empty(3)
     elbows = np.empty((3, 3, 3))
-    constraint_into(par, theta, p, a, b, elbows)
+    elbows_into(par, theta, elbows)
+    constraint_into(par, p, a, b, elbows)
     return a, b, elbows
 
 
 @njit(cache=True)
-def constraint_into(par, theta, p, a, b, elbows):
-    """`constraint` into the caller's arrays (see `elbow`)."""
+def constraint_into(par, p, a, b, elbows):
+    """`constraint`'s A and b into the caller's arrays (see `elbow`), from the pose's elbows (`elbows_into`)."""
     for i in range(3):
         e = elbows[i]
-        elbow(par, i, theta[i], e)
         for k in range(3):
             a[i, k] = p[k] + par[R3] * DIRECTIONS[i, k] - e[0, k]
         b[i] = dot3(a[i], e[1])
@@ -263,14 +271,18 @@ def joint_rates(par, theta, p, v, acc):
 
 
 @njit(cache=True)
-def _add_point(m_mat, bias, grav, mass, jac, acc, g, weighed):
-    """Add a point of mass `mass` with x'' = jac q'' + acc: M += m J^T J, bias += m J^T (acc - g)."""
+def _add_point(m_mat, bias, grav, mass, jac, acc, g, weighed, full):
+    """Add a point of mass `mass` with x'' = jac q'' + acc: M += m J^T J, bias += m J^T (acc - g).
+
+    full False: only M's diagonal and the gravity (`mass_bias_into`, at rest)."""
     for r in range(3):
-        bias[r] += mass * (jac[0, r] * acc[0] + jac[1, r] * acc[1] + jac[2, r] * acc[2])
+        if full:
+            bias[r] += mass * (jac[0, r] * acc[0] + jac[1, r] * acc[1] + jac[2, r] * acc[2])
         if weighed:                      # -g = (0, G, 0): J^T (-g) = G J[1]
-            bias[r] += mass * g * jac[1, r]
+            if full:
+                bias[r] += mass * g * jac[1, r]
             grav[r] += mass * g * jac[1, r]
-        for c in range(r, 3):
+        for c in range(r, 3 if full else r + 1):
             term = mass * (jac[0, r] * jac[0, c] + jac[1, r] * jac[1, c] + jac[2, r] * jac[2, c])
             m_mat[r, c] += term
             if c != r:
@@ -284,20 +296,25 @@ def mass_bias(par, q, qd, m_mat, bias, grav):
     tau = M q'' + bias; bias = Coriolis and centrifugal + gravity. q = (theta_1..3, phi).
     Returns the plate position's status (FK_OK or FK_NO_INTERSECTION: then all NaN).
     """
-    return mass_bias_into(par, q, qd, m_mat, bias, grav, workspace())
+    return mass_bias_into(par, q, qd, m_mat, bias, grav, workspace(), True)
 
 
 @njit(cache=True)
 def workspace():
     """Scratch arrays of one `mass_bias_into` pass, allocated once for a loop over samples (small arrays cost
     more than the arithmetic, see `elbow`): 3-vectors (9, 3), 3x3 matrices (6, 3, 3), elbows (3, 3, 3) and
-    `fk_into`'s rows (9, 3)."""
-    return np.empty((9, 3)), np.empty((6, 3, 3)), np.empty((3, 3, 3)), np.empty((9, 3))
+    `fk_into`'s rows (6, 3)."""
+    return np.empty((9, 3)), np.empty((6, 3, 3)), np.empty((3, 3, 3)), np.empty((6, 3))
 
 
 @njit(cache=True)
-def mass_bias_into(par, q, qd, m_mat, bias, grav, work):
-    """`mass_bias` with its scratch arrays given (`workspace`)."""
+def mass_bias_into(par, q, qd, m_mat, bias, grav, work, full):
+    """`mass_bias` with its scratch arrays given (`workspace`).
+
+    full False, for a robot at rest (qd = 0): only M's diagonal (the rest of m_mat 0) and the
+    gravity (bias: 0) are filled, the same floats as the full pass gives (every term left out is off the
+    diagonal, or a velocity product that is 0 at rest).
+    """
     vectors, matrices, elbows, fk_rows = work
     p, b, pd, c, ap, acc, n, nd, an = (vectors[0], vectors[1], vectors[2], vectors[3], vectors[4], vectors[5],
                                        vectors[6], vectors[7], vectors[8])
@@ -307,27 +324,31 @@ def mass_bias_into(par, q, qd, m_mat, bias, grav, work):
     grav[:] = 0.0
     theta = q[:3]
     thd = qd[:3]
-    if fk_into(par, theta, p, fk_rows) != FK_OK:
+    if fk_into(par, theta, p, fk_rows, elbows) != FK_OK:
         m_mat[:] = np.nan
         bias[:] = np.nan
         grav[:] = np.nan
         return FK_NO_INTERSECTION
     g = par[GRAV]
-    constraint_into(par, theta, p, a, b, elbows)
+    constraint_into(par, p, a, b, elbows)
     inverse3_into(a, a_inv)
     for r in range(3):
         for col in range(3):
             jp[r, col] = a_inv[r, col] * b[col]
-    matvec3_into(jp, thd, pd)
-    for i in range(3):
-        # |L_i'|^2 with L_i' = p' - E_i' theta_i', element by element (no temporaries: this runs per sample)
-        ld2 = 0.0
-        for r in range(3):
-            ld = pd[r] - elbows[i, 1, r] * thd[i]
-            ld2 += ld * ld
-        c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - ld2
-    matvec3_into(a_inv, c, ap)
-    _add_point(m_mat, bias, grav, par[PL_M], jp, ap, g, True)
+    if full:
+        matvec3_into(jp, thd, pd)
+        for i in range(3):
+            # |L_i'|^2 with L_i' = p' - E_i' theta_i', element by element (no temporaries: this runs per sample)
+            ld2 = 0.0
+            for r in range(3):
+                ld = pd[r] - elbows[i, 1, r] * thd[i]
+                ld2 += ld * ld
+            c[i] = dot3(a[i], elbows[i, 2]) * thd[i] * thd[i] - ld2
+        matvec3_into(a_inv, c, ap)
+    else:
+        pd[:] = 0.0      # the plate's velocity and velocity product at rest
+        ap[:] = 0.0
+    _add_point(m_mat, bias, grav, par[PL_M], jp, ap, g, True, full)
     frac = par[LA_C]
     rod_rotation = par[LA_I] / (par[R2] * par[R2])
     # jac, acc: one point's J and a, refilled per point
@@ -338,15 +359,16 @@ def mass_bias_into(par, q, qd, m_mat, bias, grav, work):
             for col in range(3):
                 jac[r, col] = frac * jp[r, col] + (1.0 - frac) * (elbows[i, 1, r] if col == i else 0.0)
             acc[r] = frac * ap[r] + (1.0 - frac) * (elbows[i, 2, r] * rate2)
-        _add_point(m_mat, bias, grav, par[LA_M], jac, acc, g, True)
+        _add_point(m_mat, bias, grav, par[LA_M], jac, acc, g, True, full)
         for r in range(3):
             for col in range(3):
                 jac[r, col] = jp[r, col] - (elbows[i, 1, r] if col == i else 0.0)
             acc[r] = ap[r] - elbows[i, 2, r] * rate2
-        _add_point(m_mat, bias, grav, rod_rotation, jac, acc, g, False)
+        _add_point(m_mat, bias, grav, rod_rotation, jac, acc, g, False, full)
         m_mat[i, i] += par[UA_I]
         arm_lift = -par[UA_M] * g * par[UA_LC] * math.cos(theta[i] + par[UA_GAMMA])   # dV/dtheta_i
-        bias[i] += arm_lift
+        if full:
+            bias[i] += arm_lift
         grav[i] += arm_lift
     # telescopic middle axis along n = (p - U) / l_m
     n[0], n[1], n[2] = p[0], p[1] - par[TOP_Y], p[2]
@@ -370,13 +392,13 @@ def mass_bias_into(par, q, qd, m_mat, bias, grav, work):
         for col in range(3):
             jac[r, col] = par[MT_L] * jn[r, col]
         acc[r] = par[MT_L] * an[r]
-    _add_point(m_mat, bias, grav, par[MT_M], jac, acc, g, True)
+    _add_point(m_mat, bias, grav, par[MT_M], jac, acc, g, True, full)
     for r in range(3):
         for col in range(3):
             jac[r, col] = jp[r, col] - par[MB_L] * jn[r, col]
         acc[r] = ap[r] - par[MB_L] * an[r]
-    _add_point(m_mat, bias, grav, par[MB_M], jac, acc, g, True)
-    _add_point(m_mat, bias, grav, par[MT_I] + par[MB_I], jn, an, g, False)
+    _add_point(m_mat, bias, grav, par[MB_M], jac, acc, g, True, full)
+    _add_point(m_mat, bias, grav, par[MT_I] + par[MB_I], jn, an, g, False, full)
     m_mat[3, 3] = par[ROT_I]
     return FK_OK
 
@@ -434,14 +456,14 @@ def mass_bias_many(par, q, qd):
     grav = np.empty((n, 4))
     work = workspace()
     for k in range(n):
-        mass_bias_into(par, q[k], qd[k], m_mat[k], bias[k], grav[k], work)
+        mass_bias_into(par, q[k], qd[k], m_mat[k], bias[k], grav[k], work, True)
     return m_mat, bias, grav
 
 
 @njit(cache=True)
 def inertia_gravity_many(par, q):
     """(diag M(q), gravity(q)) (n, 4) at joints q (n, 4) at rest: each axis' own inertia (kg m^2) and the
-    torque (N m) that holds the robot still, arm side; one pass of `mass_bias` per sample."""
+    torque (N m) that holds the robot still, arm side; one pass of `mass_bias_into` at rest per sample."""
     n = q.shape[0]
     inertia = np.empty((n, 4))
     grav = np.empty((n, 4))
@@ -450,7 +472,7 @@ def inertia_gravity_many(par, q):
     at_rest = np.zeros(4)
     work = workspace()
     for k in range(n):
-        mass_bias_into(par, q[k], at_rest, m_mat, bias, grav[k], work)
+        mass_bias_into(par, q[k], at_rest, m_mat, bias, grav[k], work, False)
         for i in range(4):
             inertia[k, i] = m_mat[i, i]
     return inertia, grav
