@@ -169,8 +169,9 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     line = q0 + np.outer(s_grid, qf - q0)
     gear = np.asarray(robot.gear_array, dtype=float)
-    inertia, tau_ext = axis_parameters(robot, line)
-    models = [_model_along(line[:, i], inertia[:, i], tau_ext[:, i], gear[i], h) for i in range(4)]
+    inertia, k_line, tau_ext = axis_parameters(robot, line)
+    models = [_model_along(line[:, i], inertia[:, i], k_line[:, i], tau_ext[:, i], gear[i], h)
+              for i in range(4)]
     axes = [AxisMove(State(q0[i], rates[0][i], -tau_ext[0, i]), State(qf[i], rates[1][i], -tau_ext[-1, i]), limits[i],
                      models[i]) for i in range(4)]
 
@@ -229,8 +230,10 @@ class TabledAxisModel(AxisModel):
         return self.theta0, self.dtheta, self.k_table, self.c_table
 
 
-def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, gear: float, h: float) -> AxisModel:
-    """An axis model whose I and tau_ext are those at the uniformly spaced angles theta (a line; ends held).
+def _model_along(theta: np.ndarray, inertia: np.ndarray, k: np.ndarray, tau_ext: np.ndarray, gear: float,
+                 h: float) -> AxisModel:
+    """An axis model whose I (k = gear / I) and tau_ext are those at the uniformly spaced angles theta (a line;
+    ends held).
 
     A standing axis, or one whose values do not change (the rotational axis), is a constant model.
     """
@@ -240,15 +243,28 @@ def _model_along(theta: np.ndarray, inertia: np.ndarray, tau_ext: np.ndarray, ge
     x, i_values, c_values = theta[order], inertia[order], tau_ext[order]
     return TabledAxisModel(inertia=lambda th: np.interp(th, x, i_values), gear=gear,
                            tau_ext=lambda th: np.interp(th, x, c_values), h=h, theta0=float(x[0]),
-                           dtheta=float((x[-1] - x[0]) / (len(x) - 1)), k_table=gear / i_values,
+                           dtheta=float((x[-1] - x[0]) / (len(x) - 1)), k_table=np.ascontiguousarray(k[order]),
                            c_table=np.ascontiguousarray(c_values))
 
 
-def axis_parameters(robot: rb.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(I_i, tau_ext,i) (n, 4) at joints q (n, 4): `robot.axis_inertia` and `robot.axis_tau_ext` from one
-    pass of the compiled mass matrix and gravity."""
-    inertia, gravity = rb_core.inertia_gravity_many(robot.params, np.ascontiguousarray(q, dtype=float))
-    return inertia, -gravity / np.asarray(robot.gear_array, dtype=float)
+def axis_parameters(robot: rb.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(I_i, G_i / I_i, tau_ext,i) (n, 4) at joints q (n, 4) (`_robot_parameters`)."""
+    return _robot_parameters(robot.params, np.asarray(robot.gear_array, dtype=float),
+                             np.ascontiguousarray(q, dtype=float))
+
+
+@njit(cache=True)
+def _robot_parameters(par, gear, q):
+    """(I, G / I, tau_ext) (n, axes) of the robot at joints q (n, axes): `robot.axis_inertia`, and
+    `robot.axis_tau_ext` = -gravity / G, from one pass of the compiled diagonal mass matrix and gravity."""
+    inertia, gravity = rb_core.inertia_gravity_many(par, q)
+    k = np.empty_like(inertia)
+    c = np.empty_like(inertia)
+    for s in range(q.shape[0]):
+        for i in range(q.shape[1]):
+            k[s, i] = gear[i] / inertia[s, i]
+            c[s, i] = -gravity[s, i] / gear[i]
+    return inertia, k, c
 
 
 def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h):
@@ -278,7 +294,7 @@ def _true_model_rounds(par, gear, x0, finish, u, theta, h, rounds, tolerance):
     """(corrected, states (axes, N + 1, 3), k_used, c_used, k, c (N + 1, axes)) of `onto_true_model`.
 
     x0, finish: (axes, 3); u: (axes, N) controls, changed in place; theta: (N + 1, axes) the joints the
-    planned controls visit. Each round: the robot's G/I and tau_ext at theta (`_true_k_c`); done where
+    planned controls visit. Each round: the robot's G/I and tau_ext at theta (`_robot_parameters`); done where
     every axis' re-simulation with them ends within tolerance; else every axis corrected with them held
     per sample (`correct_with`) and re-simulated, its joints the next round's theta. k_used, c_used: the
     parameters the states were simulated with; k, c: those at the states' joints.
@@ -288,7 +304,7 @@ def _true_model_rounds(par, gear, x0, finish, u, theta, h, rounds, tolerance):
     k_used = np.empty((n + 1, axes))
     c_used = np.empty((n + 1, axes))
     corrected = False
-    k, c = _true_k_c(par, gear, theta)
+    _, k, c = _robot_parameters(par, gear, theta)
     for _ in range(rounds):
         if _end_error(x0, u, finish, h, k, c) <= tolerance:
             return corrected, states, k_used, c_used, k, c
@@ -298,21 +314,8 @@ def _true_model_rounds(par, gear, x0, finish, u, theta, h, rounds, tolerance):
             theta[:, i] = states[i, :, 0]
         k_used[:], c_used[:] = k, c
         corrected = True
-        k, c = _true_k_c(par, gear, theta)
+        _, k, c = _robot_parameters(par, gear, theta)
     return corrected, states, k_used, c_used, k, c
-
-
-@njit(cache=True)
-def _true_k_c(par, gear, theta):
-    """(G/I, tau_ext) (N + 1, axes) of the robot at joints theta (N + 1, axes): `axis_parameters` compiled."""
-    inertia, gravity = rb_core.inertia_gravity_many(par, theta)
-    k = np.empty_like(inertia)
-    c = np.empty_like(inertia)
-    for s in range(theta.shape[0]):
-        for i in range(theta.shape[1]):
-            k[s, i] = gear[i] / inertia[s, i]
-            c[s, i] = -gravity[s, i] / gear[i]
-    return k, c
 
 
 @njit(cache=True)
