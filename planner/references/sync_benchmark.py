@@ -34,29 +34,36 @@ Planning time, and what it would take to get under one 0.4 ms cycle.
 Only the axis with the largest lower bound has its least count searched
 (`synchronised`, module docstring: the other axes' trajectories of exactly
 that count show that theirs is not larger; on seed 11's moves 198 of 200
-needed that one search, 2 a second). Process time per move, min of 3, seed
-11, the shared 2-core machine at load 5-10: median 5.2-5.5 ms, 7.7-7.8 ms
-before (every axis' least count searched, run beside it), ruckig 0.03 ms
-there. Measured before that, at load 9 (about 144 samples per move): the
-slowest axis' own least count 1.5 ms; the two other varying axes' least
-counts 2.1 ms (no longer searched) and their fixed counts at the common N
-2.7 ms (1.2 ms of it growing their kept paths to N, which recomputes them
-and now computes them fresh); the rotational axis (constant dynamics) 0.4
-ms; the correction onto the true model 1.0 ms (five robot evaluations of
-every sample, 0.9 us each, and the four least-norm solves, one compiled
-call); IK, the line's parameters and the input checks 0.5 ms. 4 ms is
-asked. Ways down, with what each would save: paths extended in place
-instead of recomputed (-0.6 ms); a correction whose Jacobian holds the
-joints' coupling, two robot evaluations instead of five (-0.4 ms, only
-with analytic derivatives: finite differences cost four evaluations, and
-each axis' own table slope alone converged slower, seven rounds against
-five, since the coupling through the other joints dominates). That still
-leaves about 3 ms: a patch scan of one varying axis at one count costs
-0.3-0.4 ms (every switch sample, its run of window lengths, eight path
-pairs; a rest finish adds the count below), and a move needs at least five.
-Under 0.4 ms the whole move must cost about one scan today: a closed form
-per axis instead of a discrete search (ruckig's, on constant limits: the
-4.4 % it gives away) or the four axes on both cores, which halves at best.
+needed that one search, 2 a second). Where a move goes, process time per
+move (min of 3), seed 11's first 100 moves, the shared 2-core machine at
+load 2.5, ruckig 0.0025 ms there: median 4.9 ms, of it the two varying axes
+planned for exactly the common count 1.9-2.0 ms (about 0.9 ms each: their
+eight push paths of N + 16 samples, both sides, about 70 %, never computed
+before for an axis that is not searched; the patch scan about 20 %, the
+correction onto the finish the rest); the searched axis' least count 0.6 ms
+(its first intersection 0.4, its count 0.2; on 31 % of the moves that count
+first breaks a limit and is planned again from refined patches, 0.7 ms
+more); the rotational axis (constant dynamics) 0.1 ms; the correction onto
+the true model 0.46 ms (four or five robot evaluations of every sample, 0.6
+us each, and the least-norm solves, one compiled call; 0.74 ms before the
+robot's mass matrix filled scratch arrays); Python and small compiled calls
+1.3 ms (each axis' model validated per margin, k_and_c, the count bounds,
+IK, the trajectories). About one move in six is planned a second time with
+one axis' limits drawn in further (the others' plans kept). 4 ms is asked.
+Ways down, with what each would save: cheaper push-path steps of a varying
+axis (0.5 us a step; the paths are about 1.3 ms of a move); the searched
+axis' refined retry avoided (0.7 ms on the 31 % of moves where it runs, none
+on the median); one compiled call per move instead of the Python around it
+(-1.3 ms); a correction whose Jacobian holds the joints' coupling, two robot
+evaluations instead of five (-0.25 ms, only with analytic derivatives:
+finite differences cost four evaluations, and each axis' own table slope
+alone converged slower, seven rounds against five, since the coupling
+through the other joints dominates). Under 0.4 ms, a tenth of today's
+median, all of those would not do: the patch scans and corrections of four
+axes at one count still cost about 1 ms, so a move must cost less than one
+axis' patch search today, i.e. a closed form per axis instead of a discrete
+search (ruckig's, 0.0025 ms, on constant worst-case limits: the 4.4 % it
+gives away), or the four axes on both cores, which halves at best.
 """
 from __future__ import annotations
 
