@@ -417,8 +417,9 @@ def ik_many(par, points):
 def fk_many(par, theta):
     points = np.empty((theta.shape[0], 3))
     status = np.empty(theta.shape[0], dtype=np.int64)
+    work, elbows = np.empty((6, 3)), np.empty((3, 3, 3))     # `fk_into`'s scratch, once for every sample
     for k in range(theta.shape[0]):
-        status[k] = fk_point(par, theta[k], points[k])
+        status[k] = fk_into(par, theta[k], points[k], work, elbows)
     return points, status
 
 
