@@ -27,7 +27,7 @@ bench: venv
 # numba's on-disk cache checks only the file of the function it caches, not the functions
 # it inlines from other modules: after editing a compiled module, drop the cache.
 clean-cache:
-	find planner drives ident sim_bus -name '*.nb[ic]' -delete
+	find planner robot drives ident sim_bus -name '*.nb[ic]' -delete
 
 clean: clean-cache
 	rm -rf $(VENV) out build *.egg-info
