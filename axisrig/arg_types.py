@@ -46,6 +46,14 @@ def positive_number(text: str) -> float:
     return value
 
 
+def finite_number(text: str) -> float:
+    """A value that must be finite (an angle: NaN lies on neither side of a limit)."""
+    value = _number(text)
+    if not -math.inf < value < math.inf:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return value
+
+
 def _number(text: str) -> float:
     try:
         return float(text)

@@ -7,7 +7,7 @@ import json
 import os
 import sys
 
-from axisrig.arg_types import positive_number
+from axisrig.arg_types import finite_number, positive_number
 from axisrig.drives_cmd import bus_errors, with_in_process_timeouts
 
 
@@ -167,8 +167,9 @@ class _ProgressBar:
 
 
 @contextlib.contextmanager
-def _experiment_axis(args):
-    """The ExperimentAxis of --axis on the rig of --config, or on the in-process simulated rig (--sim)."""
+def _experiment_axis(args, check=lambda axis_config: None):
+    """The ExperimentAxis of --axis on the rig of --config, or on the in-process simulated rig (--sim).
+    check(the axis' AxisConfig) refuses the experiment's settings before --out is made and the rig opens."""
     from axisrig.errors import UserError
     from axisrig.out_folder import out_folder
     from drives.config import default_config, load_config
@@ -178,6 +179,7 @@ def _experiment_axis(args):
     config = load_config(args.config) if args.config else default_config()
     if args.axis not in config.node_ids:   # as stream and drives: the IRB 340's axes 1-4 without a rig file
         raise UserError(f"ident {args.ident_command}: --axis {args.axis} is not one of the rig's nodes {config.node_ids}")
+    check(config.axis(args.axis))
     out_folder("--out", args.out)   # before the axis moves: a file in the way is refused up front
     if not args.config:   # that axis alone: the experiment moves no other
         config = default_config(node_ids=(args.axis,))
@@ -193,7 +195,7 @@ def _experiment_axis(args):
         yield DriveAxis(rig, args.axis)
 
 
-def _run_experiment(args, experiment, settings, lines) -> int:
+def _run_experiment(args, experiment, settings, lines, check) -> int:
     from pathlib import Path
 
     from ident.experiment_axis import no_progress
@@ -201,7 +203,7 @@ def _run_experiment(args, experiment, settings, lines) -> int:
     out = Path(args.out)
     model_path = out / f"axis{args.axis}.yaml"
     bar = _ProgressBar() if sys.stderr.isatty() else None   # progress on a terminal only
-    with _experiment_axis(args) as axis:
+    with _experiment_axis(args, check) as axis:
         try:
             report = experiment(axis, settings, out, model_path, bar or no_progress)
         finally:
@@ -217,9 +219,12 @@ def run_prbs(args) -> int:
     from ident.experiments import prbs_experiment
     from ident.prbs_session import PrbsSettings
 
+    from ident.drive_axis import DriveAxis
+
     settings = PrbsSettings(amplitude_nm=args.amplitude, hold_samples=args.hold, samples=args.samples,
                             records=args.records, seed=args.seed)
-    return _run_experiment(args, prbs_experiment, settings, _prbs_lines)
+    return _run_experiment(args, prbs_experiment, settings, _prbs_lines,
+                           lambda axis_config: settings.checked(DriveAxis.cycle_s))
 
 
 @bus_errors
@@ -229,7 +234,8 @@ def run_oscillation(args) -> int:
 
     settings = OscillationSettings(amplitude_rad=args.amplitude, frequencies_hz=tuple(args.frequencies),
                                    periods=args.periods)
-    return _run_experiment(args, oscillation_experiment, settings, _oscillation_lines)
+    return _run_experiment(args, oscillation_experiment, settings, _oscillation_lines,
+                           lambda axis_config: settings.check())
 
 
 @bus_errors
@@ -239,7 +245,28 @@ def run_friction(args) -> int:
 
     settings = FrictionSettings(start_rad=args.start, end_rad=args.end, low_speed_rad_s=args.low_speed,
                                 high_speed_rad_s=args.high_speed)
-    return _run_experiment(args, friction_experiment, settings, _friction_lines)
+    return _run_experiment(args, friction_experiment, settings, _friction_lines,
+                           lambda axis_config: _check_friction(args, settings, axis_config))
+
+
+def _check_friction(args, settings, axis_config) -> None:
+    """The passes' range and speeds within the axis' limits, the flag named (else the stream refuses a
+    sample of the motion once the rig has started)."""
+    from axisrig.errors import UserError
+
+    limits = axis_config.limits
+    lower, upper = ("--start", "--end") if args.start <= args.end else ("--end", "--start")
+    low, high = settings.travel_rad()
+    for flag, reach, inside in ((lower, low, low >= limits.position_min), (upper, high, high <= limits.position_max)):
+        if not inside:
+            raise UserError(f"ident friction: {flag} = {getattr(args, flag[2:]):g}: the passes run to {reach:g} rad "
+                            f"with their {settings.run_up_rad:g} rad run-up, outside the position limits "
+                            f"[{limits.position_min:g}, {limits.position_max:g}] rad of axis {args.axis}")
+    top = limits.omega_max if args.end > args.start else -limits.omega_min
+    if not args.high_speed <= top:
+        raise UserError(f"ident friction: --high-speed = {args.high_speed:g}: above the axis' velocity limit "
+                        f"{top:g} rad/s towards --end")
+    settings.check()
 
 
 @bus_errors
@@ -330,8 +357,8 @@ def register(subparsers) -> None:
     friction = _experiment_parser(commands, "friction", "friction maps at low and high speed, feedforward table",
                                   run_friction)
     defaults = FrictionSettings()
-    friction.add_argument("--start", type=float, default=defaults.start_rad, help="rad (arm)")
-    friction.add_argument("--end", type=float, default=defaults.end_rad, help="rad (arm)")
+    friction.add_argument("--start", type=finite_number, default=defaults.start_rad, help="rad (arm)")
+    friction.add_argument("--end", type=finite_number, default=defaults.end_rad, help="rad (arm)")
     friction.add_argument("--low-speed", type=float, default=defaults.low_speed_rad_s, help="rad/s (arm)")
     friction.add_argument("--high-speed", type=float, default=defaults.high_speed_rad_s, help="rad/s (arm)")
 

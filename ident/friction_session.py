@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ident.errors import ExperimentConfigError
-from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
+from ident.experiment_axis import LONGEST_MOTION_S, TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.friction import BIN_WIDTH_RAD, FrictionMap, friction_map, rms
 from ident.motion import constant_speed_pass, smooth_move
 from ident.recording import RecordingWriter
@@ -41,6 +41,17 @@ class FrictionSettings:
                 f"speeds {self.low_speed_rad_s}, {self.high_speed_rad_s} rad/s must satisfy 0 < low < high")
         if not self.run_up_rad > 0:
             raise ExperimentConfigError(f"run_up_rad is {self.run_up_rad}; it must be > 0")
+        # a pass: run up from rest over run_up_rad (twice the cruise's time), cruise, stop the same way
+        longest_s = (abs(self.end_rad - self.start_rad) + 4 * self.run_up_rad) / self.low_speed_rad_s
+        if not longest_s <= LONGEST_MOTION_S:
+            raise ExperimentConfigError(
+                f"low_speed_rad_s {self.low_speed_rad_s:g} over {self.start_rad:g}..{self.end_rad:g} rad lasts "
+                f"{longest_s:g} s a pass; at most {LONGEST_MOTION_S:g} s (one motion, traced at the drive cycle)")
+
+    def travel_rad(self) -> tuple[float, float]:
+        """The lowest and the highest angle a pass reaches (rad): the range and its run-up beyond each end."""
+        low, high = sorted((self.start_rad, self.end_rad))
+        return low - self.run_up_rad, high + self.run_up_rad
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import numpy as np
 
 from drives.feedforward import FrictionMap
 from ident.errors import ExperimentConfigError
-from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
+from ident.experiment_axis import LONGEST_MOTION_S, TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.motion import ramp_in_sine, smooth_move
 from ident.oscillation import ALPHA, OscillationInertia, chosen_inertia, oscillation_inertia
 from ident.recording import RecordingWriter
@@ -60,6 +60,11 @@ class OscillationSettings:
             raise ExperimentConfigError(f"frequencies_hz {self.frequencies_hz} must lie in (0, 100) Hz")
         if self.periods < 1 or self.ramp_periods < 1:
             raise ExperimentConfigError("periods and ramp_periods must be >= 1")
+        longest_s = (self.ramp_periods + self.periods) / min(self.frequencies_hz)
+        if not longest_s <= LONGEST_MOTION_S:
+            raise ExperimentConfigError(
+                f"periods {self.periods} and ramp_periods {self.ramp_periods} at {min(self.frequencies_hz):g} Hz "
+                f"last {longest_s:g} s; at most {LONGEST_MOTION_S:g} s (one motion, traced at the drive cycle)")
 
 
 def for_friction(settings: OscillationSettings, inertia_kg_m2: float, gear: float,

@@ -12,9 +12,10 @@ from ident.errors import ExperimentConfigError
 
 # Feedback taps (1-based) of maximum-length Fibonacci LFSRs.
 TAPS = {7: (7, 6), 9: (9, 5), 10: (10, 7), 11: (11, 9), 15: (15, 14), 17: (17, 14)}
+REGISTER_BITS = 11   # the default register: period 2047 bits
 
 
-def prbs_bits(count: int, register_bits: int = 11, seed: int = 1) -> np.ndarray:
+def prbs_bits(count: int, register_bits: int = REGISTER_BITS, seed: int = 1) -> np.ndarray:
     """count values of +-1 from the LFSR of register_bits bits started at state `seed` (1..2^n-1)."""
     if register_bits not in TAPS:
         raise ExperimentConfigError(f"register_bits is {register_bits}; it must be one of {sorted(TAPS)}")
@@ -31,7 +32,7 @@ def prbs_bits(count: int, register_bits: int = 11, seed: int = 1) -> np.ndarray:
     return out
 
 
-def prbs(samples: int, hold: int = 72, register_bits: int = 11, seed: int = 1) -> np.ndarray:
+def prbs(samples: int, hold: int = 72, register_bits: int = REGISTER_BITS, seed: int = 1) -> np.ndarray:
     """Normalised PRBS of `samples` values +-1, each bit held `hold` samples."""
     if samples < 1 or hold < 1:
         raise ExperimentConfigError(f"samples {samples} and hold {hold} must be >= 1")

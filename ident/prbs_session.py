@@ -51,11 +51,12 @@ from pathlib import Path
 
 import numpy as np
 
+from drives.stream import TRACE_MAX_SAMPLES
 from ident.arx import fit_ls
 from ident.errors import BadDataError, ExperimentConfigError, SingularRegressionError
 from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress
 from ident.iv import INSTRUMENT_ORDER, fit_iv
-from ident.prbs import prbs_bits
+from ident.prbs import REGISTER_BITS, prbs_bits
 from ident.recording import RecordingWriter, read_recording
 from ident.report import model_dict, validation_dict
 from ident.signals import aligned, checked_signals
@@ -91,7 +92,26 @@ class PrbsSettings:
             raise ExperimentConfigError(
                 f"hold_samples {self.hold_samples} x sample_time_s {self.sample_time_s} must be a whole number "
                 f"of drive cycles of {cycle_s} s")
-        return int(round(cycles))
+        cycles_per_bit = int(round(cycles))
+        traced = self.traced_samples(cycle_s, cycles_per_bit)
+        if traced > TRACE_MAX_SAMPLES:   # else the drive refuses the trace (0x2300:4) once the rig has started
+            raise ExperimentConfigError(
+                f"samples {self.samples} per record: with the {TAIL_S:g} s tail the drive would trace {traced} "
+                f"samples of {self.sample_time_s:g} s; its trace holds {TRACE_MAX_SAMPLES}")
+        period = 2**REGISTER_BITS - 1
+        if not 1 <= self.seed <= period - self.records + 1:   # record i starts the register at seed + i - 1
+            raise ExperimentConfigError(f"seed {self.seed} with records {self.records} must lie in "
+                                        f"1..{period - self.records + 1} (a {REGISTER_BITS}-bit register)")
+        return cycles_per_bit
+
+    def record_cycles(self, cycles_per_bit: int) -> int:
+        """Drive cycles of one record's PRBS: samples, rounded up to whole cycles."""
+        return -(-self.samples * cycles_per_bit // self.hold_samples)
+
+    def traced_samples(self, cycle_s: float, cycles_per_bit: int) -> int:
+        """The trace samples of one record: its PRBS and the tail, as record_prbs streams them."""
+        cycles = self.record_cycles(cycles_per_bit) + int(round(TAIL_S / cycle_s))
+        return int(round(cycles * cycle_s / self.sample_time_s))
 
 
 def record_prbs(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str | Path,
@@ -101,7 +121,7 @@ def record_prbs(axis: ExperimentAxis, settings: PrbsSettings, out_dir: str | Pat
     Each record's commands (one row per bit) are written before it is streamed: they are
     the plan, whole; the trace is what the drive applied and measured."""
     cycles_per_bit = settings.checked(axis.cycle_s)
-    cycles = -(-settings.samples * cycles_per_bit // settings.hold_samples)   # drive cycles per record
+    cycles = settings.record_cycles(cycles_per_bit)
     bits_per_record = -(-cycles // cycles_per_bit)
     theta_rest, _ = axis.state()
     paths = []

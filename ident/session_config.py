@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from drives.config import DRIVE_CYCLE_S
 from ident.errors import IdentError
 from ident.friction_session import FrictionSettings
 from ident.oscillation_session import OscillationSettings
@@ -102,6 +103,7 @@ def session_settings(data, node_ids) -> SessionSettings:
            for name in ("prbs", "oscillation", "friction", "check")},
         pendulum=pendulum,
     )
+    settings.prbs.checked(DRIVE_CYCLE_S)
     settings.oscillation.check()
     settings.friction.check()
     return settings

@@ -268,3 +268,23 @@ def test_an_axis_stream_option_given_with_robot_is_refused_not_ignored(capsys, t
                   "--out", tmp_path / "out")
     assert err.startswith(f"axisrig: {option[0]} = ") and "is an option of the --axis stream" in err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, rule", [
+    (["prbs", "--samples", "100000000"], "samples 100000000 per record: with the 0.02 s tail the drive would trace "
+                                         "100000200 samples of 0.0001 s; its trace holds 100000"),
+    (["prbs", "--seed", "0"], "seed 0 with records 3 must lie in 1..2045"),
+    (["oscillation", "--periods", "100000000"], "periods 100000000 and ramp_periods 3 at 5 Hz last 2e+07 s; at most 39 s"),
+    (["friction", "--low-speed", "1e-9"], "low_speed_rad_s 1e-09 over 0..0.2 rad lasts 4e+08 s a pass; at most 39 s"),
+    (["friction", "--end", "50"], "--end = 50: the passes run to 50.05 rad with their 0.05 rad run-up, outside the "
+                                  "position limits [-1, 1] rad of axis 1"),
+    (["friction", "--start", "0.5", "--end", "-0.96"], "--end = -0.96: the passes run to -1.01 rad"),
+    (["friction", "--high-speed", "50"], "--high-speed = 50: above the axis' velocity limit 2 rad/s"),
+], ids=lambda value: " ".join(value[:2]) if isinstance(value, list) else "")
+def test_an_experiment_the_rig_cannot_run_is_refused_before_it_starts(capsys, tmp_path, argv, rule):
+    """The PRBS trace was refused by the drive (0x2300:4) after the rig had started and a record's commands
+    were written; 1e8 periods allocated 186 GiB (a traceback); a pass past the position limits was named by
+    the stream as axis1.theta[73527]."""
+    err = refused(capsys, "ident", *argv, "--sim", "--out", tmp_path / "out")
+    assert rule in err
+    assert not (tmp_path / "out").exists()
