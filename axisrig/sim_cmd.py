@@ -1,6 +1,7 @@
 """`axisrig sim`: run the simulated rig (sim_bus) in real time; `--serve`: for other processes.
 
-Without --serve the drives answer on python-can's `virtual` interface, channel
+The simulated drives are the rig file's axes (--config; its `sim: node_ids` where it
+has them, else the IRB 340's four). Without --serve they answer on python-can's `virtual` interface, channel
 --channel, which reaches masters in this process only, and the command reports
 once a second that the simulation keeps its 0.4 ms clock (drive cycles per second,
 how late the latest cycle started, the drives' states).
@@ -28,7 +29,7 @@ SERVE_CHANNEL = "axisrig-serve"   # the virtual channel between the simulation a
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("sim", help="run the simulated drives in real time (--serve: for other processes)")
-    parser.add_argument("--config", help="rig file; its sim: section (default: IRB 340), with --serve its bus and axes")
+    parser.add_argument("--config", help="rig file: its axes and sim: section (default: IRB 340), with --serve its bus")
     parser.add_argument("--channel", default="axisrig-sim", help="python-can virtual channel (default axisrig-sim)")
     parser.add_argument("--duration", type=positive_seconds, help="seconds to run (default: until Ctrl-C)")
     parser.add_argument("--serve", action="store_true", help="serve the bus on 127.0.0.1 to other processes")

@@ -177,11 +177,20 @@ def _axis(entries: dict, where: str) -> dict:
     return out
 
 
+def _axes_node_ids(axes) -> list | None:
+    """The node ids of a rig file's axes, None where it has none (or not as a list of node_id entries:
+    drives.config names what is wrong with them)."""
+    if not isinstance(axes, list) or not axes or not all(isinstance(a, dict) and "node_id" in a for a in axes):
+        return None
+    return [a["node_id"] for a in axes]
+
+
 def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigConfig:
     """Read a rig file's ``sim:`` section (path), a parsed mapping, or None for the IRB 340 defaults.
 
-    `node_ids`, when given, overrides the file's; nodes the file does not name get
-    the defaults (axes 1-4 of the IRB 340, others like an upper arm).
+    The simulated nodes: `node_ids` when given, else the section's `node_ids`, else the
+    rig file's axes (`axes: [{node_id: N}, ...]`, drives/config.py), else 1-4; nodes the
+    file does not describe get the defaults (axes 1-4 of the IRB 340, others like an upper arm).
     """
     if source is None:
         data = {}
@@ -200,6 +209,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     if not isinstance(data, dict):
         raise SimConfigError("config", data, "must be a mapping")
     prefix = "sim"
+    file_ids = _axes_node_ids(data.get("axes"))
     data = data.get("sim") or {}
     if not isinstance(data, dict):
         raise SimConfigError(prefix, data, "must be a mapping")
@@ -207,7 +217,7 @@ def rig_config(source: str | Path | dict | None = None, node_ids=None) -> RigCon
     for key in data:
         if key not in known:
             raise SimConfigError(f"{prefix}.{key}", data[key], f"no such field; known: {', '.join(sorted(known))}")
-    ids = node_ids if node_ids is not None else data.get("node_ids", (1, 2, 3, 4))
+    ids = node_ids if node_ids is not None else data.get("node_ids", file_ids or (1, 2, 3, 4))
     if (not isinstance(ids, (list, tuple)) or not ids
             or not all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 127 for n in ids)
             or len(set(ids)) != len(ids)):

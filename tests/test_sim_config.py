@@ -57,3 +57,14 @@ def test_cli_reports_a_bad_rig_file_in_one_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         "axisrig: sim.defaults.inertia_kg_m2 = 0.0: must be > 0"]
+
+
+def test_cli_sim_runs_the_rig_files_axes_also_without_serve(tmp_path, capsys):
+    """`axisrig sim --config FILE` ran the IRB 340's four drives whatever axes the file named; --serve did not."""
+    from axisrig.cli import main
+
+    path = tmp_path / "rig.yaml"
+    path.write_text("axes: [{node_id: 2}, {node_id: 5}]\n")
+    assert main(["sim", "--config", str(path), "--duration", "0.1", "--channel", "axisrig-test-sim-axes"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == "sim: nodes [2, 5] on virtual channel 'axisrig-test-sim-axes', real time"
