@@ -51,23 +51,23 @@ def _planner_compiled_beside():
 def run(args) -> int:
     from axisrig.cli import main
 
-    out_folder("--out", args.out)
-    session_dir = os.path.join(args.out, "session")
-    print(f"1. Identifying every axis of the simulated rig (axisrig session --sim --out {session_dir}):")
-    with _planner_compiled_beside():
-        code = main(["session", "--sim", "--out", session_dir] + (["--redo"] if args.redo else []))
-    if code:
+    with out_folder("--out", args.out):   # a file in the way is refused before the session runs
+        session_dir = os.path.join(args.out, "session")
+        print(f"1. Identifying every axis of the simulated rig (axisrig session --sim --out {session_dir}):")
+        with _planner_compiled_beside():
+            code = main(["session", "--sim", "--out", session_dir] + (["--redo"] if args.redo else []))
+        if code:
+            return code
+        with open(os.path.join(session_dir, "session.json")) as f:
+            result = json.load(f)
+        move = [part for node, to in DEMO_MOVE_RAD.items() for part in ("--axis", str(node), "--to", str(to))]
+        stream_dir = os.path.join(args.out, "stream")
+        print(f"\n2. Streaming a planned four-axis move with the identified feedforward ({result['rig_file']}):")
+        code = main(["stream", "--sim", "--config", result["rig_file"], *move, "--out", stream_dir,
+                     "--plot", os.path.join(args.out, "stream.png")])
+        check = result["check"]
+        print(f"\n3. The identified feedforward leaves {100 * check['identified_over_default']:.0f} % of the default "
+              f"model's peak following error and {100 * check['identified_over_none']:.0f} % of none's "
+              f"(the session's check move).")
+        print(f"report: {result['report']}")
         return code
-    with open(os.path.join(session_dir, "session.json")) as f:
-        result = json.load(f)
-    move = [part for node, to in DEMO_MOVE_RAD.items() for part in ("--axis", str(node), "--to", str(to))]
-    stream_dir = os.path.join(args.out, "stream")
-    print(f"\n2. Streaming a planned four-axis move with the identified feedforward ({result['rig_file']}):")
-    code = main(["stream", "--sim", "--config", result["rig_file"], *move, "--out", stream_dir,
-                 "--plot", os.path.join(args.out, "stream.png")])
-    check = result["check"]
-    print(f"\n3. The identified feedforward leaves {100 * check['identified_over_default']:.0f} % of the default "
-          f"model's peak following error and {100 * check['identified_over_none']:.0f} % of none's "
-          f"(the session's check move).")
-    print(f"report: {result['report']}")
-    return code

@@ -180,10 +180,10 @@ def _experiment_axis(args, check=lambda axis_config: None):
     if args.axis not in config.node_ids:   # as stream and drives: the IRB 340's axes 1-4 without a rig file
         raise UserError(f"ident {args.ident_command}: --axis {args.axis} is not one of the rig's nodes {config.node_ids}")
     check(config.axis(args.axis))
-    out_folder("--out", args.out)   # before the axis moves: a file in the way is refused up front
     if not args.config:   # that axis alone: the experiment moves no other
         config = default_config(node_ids=(args.axis,))
     with contextlib.ExitStack() as stack:
+        stack.enter_context(out_folder("--out", args.out))   # before the axis moves: a file in the way is refused
         if args.sim:
             from sim_bus import SimRig
 

@@ -23,8 +23,8 @@ def run(args) -> int:
 
     figures = FIGURES if args.figures is None else select_figures(args.figures.split(","))
     bound = None if args.max_samples is None else validate_bound(args.max_samples)
-    out_folder("--out", args.out)
-    rows = reproduce(args.out, figures, bound)
+    with out_folder("--out", args.out):
+        rows = reproduce(args.out, figures, bound)
     flagged = sum(row.disagrees for row in rows)
     print(f"{len(rows)} figures, {flagged} differing from the thesis by more than a factor of two: "
           f"{os.path.join(args.out, 'report.md')}")

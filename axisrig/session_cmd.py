@@ -87,12 +87,11 @@ def run(args) -> int:
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config, config)
-    out = out_folder("--out", args.out)
     settings = session_settings(rig_data.get("session"), config.node_ids)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None
     terminal = sys.stderr.isatty()
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if terminal else (lambda line: None)
-    with _open(args, config, rig_data) as (rig, opened):
+    with out_folder("--out", args.out) as out, _open(args, config, rig_data) as (rig, opened):
         result = run_session(rig, opened, rig_data, settings, out, base_dir, truth, args.redo, say)
     if args.json:
         print(json.dumps(result))

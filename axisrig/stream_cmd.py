@@ -189,8 +189,7 @@ def run(args) -> int:
         if isinstance(target, str):   # the whole file is checked before anything is sent
             from drives.setpoints import check_trajectory
             check_trajectory(config.axis(node).name, read_trajectory_csv(target), config.axis(node))
-    out = _out(args)
-    with open_rig(args, config, realtime=args.realtime) as rig:
+    with _out(args) as out, open_rig(args, config, realtime=args.realtime) as rig:
         from drives.retarget import NewTarget, Retargets
 
         trajectories = _trajectories(rig, targets, args.repeat_for)
@@ -234,8 +233,8 @@ def _run_robot(args) -> int:
     return run_stream(args, lambda: _out(args))
 
 
-def _out(args) -> Path:
-    """The recordings' folder: --out, else out/stream-<UTC time>."""
+def _out(args):
+    """The recordings' folder (a context, axisrig.out_folder): --out, else out/stream-<UTC time>."""
     return out_folder("--out", args.out or Path("out") / time.strftime("stream-%Y%m%d-%H%M%S", time.gmtime()))
 
 

@@ -72,8 +72,9 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
                  log=None) -> tuple[list[RobotRun], Path]:
     """Plan request = (from, to, waypoints file) once, then stream it with each feedforward kind.
 
-    out_folder() makes the recordings' folder once the plan stands (bad input leaves none); with several
-    kinds each streams into its own subfolder. Returns the runs and the folder.
+    out_folder() makes the recordings' folder once the plan stands (bad input leaves none; a context, as
+    axisrig.out_folder's: a stream refused leaves none either); with several kinds each streams into its own
+    subfolder. Returns the runs and the folder.
     """
     import robot as rb
     from drives.rig import Rig
@@ -95,19 +96,19 @@ def stream_robot(config, robot_file: str | None, request: tuple, kinds, out_fold
     path, sent = planned_with_feedforward(
         lambda drawn_in: plan_request(robot_file, *request, drawn_in, DRIVE_CYCLE_S, None),
         kinds, robot, [config.axis(n).planner_limits for n in nodes], inertias, DRIVE_CYCLE_S, extras)
-    out = out_folder()
     runs = []
-    for kind in kinds:
-        trajectories = sent[kind]
-        sim = sim_section(robot_file, [t.theta[0] for t in trajectories], nodes)
-        options = StreamOptions(feedforward=kind != "none", settle_s=settle_s, realtime_host=False,
-                                record_dir=out / kind if len(kinds) > 1 else out, **({"log": log} if log else {}))
-        with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
-            with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:
-                result = rig.stream(dict(zip(nodes, trajectories)), options)
-                result.models = {n: torque_model(kind, robot_file, inertias[i], extras[i],
-                                                 rig.drive(n).current_loop_delay_s()) for i, n in enumerate(nodes)}
-        runs.append(RobotRun(kind, path, result, plate_following_error_mm(robot, [result.axes[n] for n in nodes])))
+    with out_folder() as out:
+        for kind in kinds:
+            trajectories = sent[kind]
+            sim = sim_section(robot_file, [t.theta[0] for t in trajectories], nodes)
+            options = StreamOptions(feedforward=kind != "none", settle_s=settle_s, realtime_host=False,
+                                    record_dir=out / kind if len(kinds) > 1 else out, **({"log": log} if log else {}))
+            with SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=sim, lockstep=True):
+                with Rig.open(with_in_process_timeouts(config), realtime=False) as rig:
+                    result = rig.stream(dict(zip(nodes, trajectories)), options)
+                    result.models = {n: torque_model(kind, robot_file, inertias[i], extras[i],
+                                                     rig.drive(n).current_loop_delay_s()) for i, n in enumerate(nodes)}
+            runs.append(RobotRun(kind, path, result, plate_following_error_mm(robot, [result.axes[n] for n in nodes])))
     return runs, out
 
 

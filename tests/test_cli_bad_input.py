@@ -107,11 +107,13 @@ def test_plan_batch_names_a_key_it_does_not_know_in_place(capsys, tmp_path):
 
 
 def test_a_settle_longer_than_the_drive_trace_holds_is_refused_not_an_encoding_traceback(capsys, tmp_path):
-    """0x2300:3 takes at most 10000 ticks of 0.1 ms: 100000 samples of 1 s are the longest trace, 1e5 s."""
-    code = main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "1e6", "--out", str(tmp_path)])
+    """0x2300:3 takes at most 10000 ticks of 0.1 ms: 100000 samples of 1 s are the longest trace, 1e5 s.
+    Refused inside the stream, it left the --out folder it had made, empty."""
+    code = main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "1e6", "--out", str(tmp_path / "a/b")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and err[-1].startswith("axisrig: settle_s = 1000000.0: the move and its settle")
     assert "than the drive trace holds (100000 s)" in err[-1]
+    assert not list(tmp_path.iterdir())   # nothing recorded, no folder made
 
 
 @pytest.mark.parametrize("to", ["0.05", "0.3,-0.75,0.1"])
@@ -218,7 +220,7 @@ def test_a_retarget_due_after_the_moves_last_sample_is_refused_before_the_stream
     err = refused(capsys, "stream", "--sim", "--axis", "1", "--to", "0.05", "--retarget-at", "100", "--to", "0.1",
                   "--out", tmp_path / "out")
     assert err.startswith("axisrig: retarget at_s = 100.0: is at or after the move's last sample (")
-    assert not list((tmp_path / "out").iterdir())   # nothing streamed, nothing recorded
+    assert not (tmp_path / "out").exists()   # nothing streamed, nothing recorded
 
 
 def test_a_path_that_passes_near_a_singularity_between_its_waypoints_is_refused(capsys, tmp_path):
@@ -288,3 +290,17 @@ def test_an_experiment_the_rig_cannot_run_is_refused_before_it_starts(capsys, tm
     err = refused(capsys, "ident", *argv, "--sim", "--out", tmp_path / "out")
     assert rule in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_that_was_there_is_kept_and_one_with_recordings_too(tmp_path):
+    """out_folder removes on a failure only the folders it made that are still empty."""
+    from axisrig.out_folder import out_folder
+
+    (tmp_path / "there").mkdir()
+    with pytest.raises(KeyError), out_folder("--out", tmp_path / "there" / "new" / "leaf"):
+        raise KeyError("a refusal")
+    assert [p.name for p in tmp_path.iterdir()] == ["there"] and not list((tmp_path / "there").iterdir())
+    with pytest.raises(KeyError), out_folder("--out", tmp_path / "there" / "new") as out:
+        (out / "monitor.csv").write_text("t_s\n")
+        raise KeyError("stopped after the first recording")
+    assert (tmp_path / "there" / "new" / "monitor.csv").read_text() == "t_s\n"
