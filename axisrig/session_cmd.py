@@ -2,7 +2,9 @@
 
 The flow is ident/session.py. Prints a short summary per axis (or `--json`:
 `axes` by node, `rig_file`, `report`, `check`, `status`); progress on a
-terminal only. A drive or bus failure is one line and exit 1, Ctrl-C exit 130;
+terminal only. A check-move stream that a drive stopped or that ended off target
+(outside the rig file's in-position window) is one line and exit 1 after the
+summary. A drive or bus failure is one line and exit 1, Ctrl-C exit 130;
 both leave the finished recordings, DIR/session.json and the report of what
 was done, and the next run with the same --out continues from there.
 """
@@ -97,6 +99,11 @@ def run(args) -> int:
         print(json.dumps(result))
     else:
         print("\n".join(summary_lines(result)))
+    stops = [f"{name}: {why}" for name, why in ((result["check"] or {}).get("stopped_by") or {}).items() if why]
+    if stops:   # as a stream's: an axis off target (not settled in its window) is never exit 0
+        print(f"axisrig: the check move's streams stopped ({'; '.join(stops)}); report in {result['report']}",
+              file=sys.stderr)
+        return 1
     return 0
 
 

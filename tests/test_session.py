@@ -20,6 +20,7 @@ from sim_bus import AxisPlant, rig_config
 
 RIG = """
 timeouts: {sdo_s: 5.0, state_change_s: 5.0, monitor_s: 10.0}
+in_position_window_increments: 20   # the realistic simulated encoder's noise (2 increments) leaves the arm a few off
 axes:
   - {node_id: 1, name: upper}
 sim:
@@ -99,6 +100,7 @@ def test_the_session_finds_the_true_axis(resumed):
 
 LIGHT_AXIS_RIG = """
 timeouts: {sdo_s: 5.0, state_change_s: 5.0, monitor_s: 10.0}
+in_position_window_increments: 20   # the realistic simulated encoder's noise (2 increments) leaves the arm a few off
 axes:
   - {node_id: 4, name: middle, inertia: 0.0225}
 sim:
@@ -193,6 +195,24 @@ def test_the_written_rig_file_is_the_input_with_the_axis_on_its_model(resumed):
     assert {k: v for k, v in written.items() if k != "axes"} == {k: v for k, v in given.items() if k != "axes"}
     axis = load_config(out / "rig.yaml").axis(1)
     assert axis.model.inertia == result["axes"]["1"]["inertia_kg_m2"]
+
+
+def test_a_check_move_that_ends_off_target_is_exit_1_not_0(resumed, capsys, tmp_path):
+    """The session resumed once more (every step kept, only the check move streamed again) against the
+    drive's default window of 1 increment: each stream ends a few increments off (the realistic encoder
+    noise), 'not settled'; the session said so in session.json and exited 0."""
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(resumed[1], out)
+    rig = tmp_path / "rig-in.yaml"
+    rig.write_text(RIG.replace("in_position_window_increments: 20", ""))
+    assert main(["session", "--sim", "--config", str(rig), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("axisrig: the check move's streams stopped (none: node 1: ended ")
+    assert "not settled within 2 s; window +-1)" in err[0]
+    result = json.loads((out / "session.json").read_text())
+    assert result["status"] == "complete" and all(result["check"]["stopped_by"].values())
 
 
 def test_a_missing_rig_file_is_one_line_and_exit_2(capsys, tmp_path):
