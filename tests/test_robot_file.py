@@ -82,3 +82,13 @@ def test_a_file_that_is_no_robot_file_is_one_line_naming_it(tmp_path, content, m
     with pytest.raises(RobotFileError, match=message) as raised:
         load_robot(odd)
     assert "\n" not in str(raised.value)
+
+
+def test_a_top_face_the_upper_arms_cannot_reach_inside_its_rim_is_refused(example):
+    """y_top_m -0.45 with arm_min_rad -1.5: every rim point and the face's centre within the limits, but
+    inside the face, nearer a shoulder, upper arm 2 must rise beyond -1.5 rad (59 of 2817 grid points)."""
+    data = changed(changed(example, "workspace", "y_top_m", -0.45), "joint_limits", "arm_min_rad", -1.5)
+    data["workspace"]["min_singularity_distance"] = 0.001
+    with pytest.raises(RobotFileError, match=r"joint_limits.arm_min_rad = -1.5: the workspace point \(\S+, -0.45, \S+\) "
+                                             r"m is out of reach: joint \d = -1.5\d* rad is beyond"):
+        robot_from_mapping(data)
