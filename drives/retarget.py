@@ -41,7 +41,7 @@ from typing import Callable
 
 from drives.config import DRIVE_CYCLE_S
 from drives.errors import DrivesInputError, TrajectoryError
-from drives.setpoints import AxisSetpoints, check_trajectory, stream_cycles
+from drives.setpoints import AxisSetpoints, check_trajectory, longest_samples, stream_cycles
 from planner import PlannerInputError, PlanningFailed, State, Trajectory, retarget
 
 
@@ -122,7 +122,7 @@ class Retargets:
     def check_schedule(self, trajectories) -> None:
         """Before the stream starts: a new target due at or after the move's last sample is refused
         (by then every setpoint has been sent, there is nothing left to splice into)."""
-        end_s = max(len(t.theta) - 1 for t in trajectories) * DRIVE_CYCLE_S
+        end_s = longest_samples(trajectories) * DRIVE_CYCLE_S
         with self._lock:
             late = [t.at_s for t in self._pending if t.at_s is not None and t.at_s >= end_s]
         if late:

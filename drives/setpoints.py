@@ -120,7 +120,11 @@ def current_loop_delay_s(zero_rad_s: float, pole_1_rad_s: float, pole_2_rad_s: f
     return 1.0 / pole_1_rad_s + 1.0 / pole_2_rad_s - 1.0 / zero_rad_s
 
 
+def longest_samples(trajectories) -> int:
+    """N of the longest trajectory: the sample of a synchronised stream's last setpoint."""
+    return max(len(t.theta) - 1 for t in trajectories)
+
+
 def stream_cycles(trajectories) -> int:
     """Drive cycles of a synchronised stream: the longest trajectory, rounded up to whole frames."""
-    n = max(len(t.theta) - 1 for t in trajectories)
-    return -(-n // SETPOINTS_PER_FRAME) * SETPOINTS_PER_FRAME
+    return -(-longest_samples(trajectories) // SETPOINTS_PER_FRAME) * SETPOINTS_PER_FRAME
