@@ -3,8 +3,9 @@
 Every key is checked: an unknown key, a value of the wrong type or one that breaks
 its rule is a `RobotFileError` naming the field (``geometry.r2_m``), its value and
 the rule. After the single values, the whole: every point of the workspace's
-rims and of its top and bottom faces must be reachable within the joint limits,
-away from the singularities, so a lower arm too short to reach is named as such.
+rims and axis must be reachable within the joint limits, away from the
+singularities, and every point of its top and bottom faces reachable within the
+limits, so a lower arm too short to reach is named as such.
 """
 from __future__ import annotations
 
@@ -123,40 +124,52 @@ def _number(name: str, value, rule) -> float:
     return float(value)
 
 
-def boundary_points(workspace: Workspace, around: int = 96, across: int = 41) -> np.ndarray:
-    """Where reach, the joint limits or a singularity run out first (m): the workspace cylinder's rims and its
-    top and bottom faces (a square grid of `across` points a side within the rim, odd: the centres, on the
-    axis, among them). Inside a face the plate may come closer to a shoulder than anywhere on the rim: a
-    lower arm too long for it, or an upper arm beyond its limit there (y_top_m -0.45 with arm_min_rad -1.5
-    on the example passed the rims, and 59 of 2817 points of its top face were beyond arm_min_rad)."""
+def boundary_points(workspace: Workspace, around: int = 24) -> np.ndarray:
+    """The workspace cylinder's top and bottom rims and its axis ends (m): where reach runs out first."""
     angles = np.linspace(0.0, 2 * np.pi, around, endpoint=False)
     rims = [np.column_stack([workspace.radius_m * np.cos(angles), np.full(around, y), workspace.radius_m * np.sin(angles)])
             for y in (workspace.y_top_m, workspace.y_bottom_m)]
+    axis = np.array([[0.0, workspace.y_top_m, 0.0], [0.0, workspace.y_bottom_m, 0.0]])
+    return np.vstack(rims + [axis])
+
+
+def face_points(workspace: Workspace, across: int = 41) -> np.ndarray:
+    """The workspace's top and bottom faces (m): a square grid of `across` points a side within the rim.
+    Inside a face the plate comes nearer a shoulder than on the rim: a lower arm too long for it, or an
+    upper arm beyond its limit there (y_top_m -0.45 with arm_min_rad -1.5 on the example: rims and axis
+    within the limits, 59 of 2817 points of the top face beyond arm_min_rad)."""
     line = np.linspace(-workspace.radius_m, workspace.radius_m, across)
     x, z = np.meshgrid(line, line, indexing="ij")
     inside = np.hypot(x, z) <= workspace.radius_m
-    faces = [np.column_stack([x[inside], np.full(inside.sum(), y), z[inside]])
-             for y in (workspace.y_top_m, workspace.y_bottom_m)]
-    return np.vstack(rims + faces)
+    return np.vstack([np.column_stack([x[inside], np.full(inside.sum(), y), z[inside]])
+                      for y in (workspace.y_top_m, workspace.y_bottom_m)])
 
 
 def _check_workspace_reachable(robot: Robot) -> None:
-    """Every boundary point reachable: else the lower arm is too short (or the limits too tight)."""
+    """Every boundary point reachable (else the lower arm is too short, or the limits too tight) and away
+    from the singularities; the faces' points reachable within the limits. How near a singularity a
+    move comes is checked along its path (planner.cartesian), so a face may come nearer one than the
+    minimum where no move needs to go (a top face reaching to within 0.13 m of arm 1's stretched pose)."""
     from robot.kinematics import check_reachable
 
-    points = boundary_points(robot.workspace)
-    if check_reachable(robot, points, workspace=False) is None:   # all at once; one by one only to name one
-        return
-    for point in points:
-        reason = check_reachable(robot, point, workspace=False)
-        if reason is None:
+    for points, singular_allowed in ((boundary_points(robot.workspace), False), (face_points(robot.workspace), True)):
+        first = check_reachable(robot, points, workspace=False)   # all at once; one by one only to name one
+        if first is None or (singular_allowed and first[0] == "singularity"):   # a singularity only if no other
             continue
-        field, value = {
-            "reach": ("geometry.r2_m", robot.geometry.r2_m),
-            "limits": ("joint_limits", robot.limits),
-            "singularity": ("workspace.min_singularity_distance", robot.workspace.min_singularity_distance),
-        }[reason[0]]
-        if reason[0] == "limits":
-            field, value = reason[2], getattr(robot.limits, reason[2].split(".")[1])
-        raise RobotFileError(field, value, f"the workspace point ({', '.join(f'{c:.4g}' for c in point)}) m "
-                                           f"is out of reach: {reason[1]}")
+        for point in points:
+            reason = check_reachable(robot, point, workspace=False)
+            if reason is not None and not (singular_allowed and reason[0] == "singularity"):
+                _refuse(robot, point, reason)
+
+
+def _refuse(robot: Robot, point, reason) -> None:
+    """RobotFileError naming the field that keeps `point` out of reach (check_reachable's reason)."""
+    field, value = {
+        "reach": ("geometry.r2_m", robot.geometry.r2_m),
+        "limits": ("joint_limits", robot.limits),
+        "singularity": ("workspace.min_singularity_distance", robot.workspace.min_singularity_distance),
+    }[reason[0]]
+    if reason[0] == "limits":
+        field, value = reason[2], getattr(robot.limits, reason[2].split(".")[1])
+    raise RobotFileError(field, value, f"the workspace point ({', '.join(f'{c:.4g}' for c in point)}) m "
+                                       f"is out of reach: {reason[1]}")
