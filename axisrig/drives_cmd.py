@@ -11,7 +11,6 @@ import functools
 import logging
 import sys
 
-import yaml
 
 from drives.config import Timeouts, default_config, load_config
 from drives.errors import DrivesError, ParameterNameError
@@ -71,31 +70,27 @@ def with_in_process_timeouts(config):
 
 
 @contextlib.contextmanager
-def open_rig(args, config, realtime: bool = False, start: bool = True):
-    """The rig of `config`, behind the simulated drives if --sim (lockstep unless `realtime`;
-    the waits on them at least IN_PROCESS_SIM_TIMEOUTS)."""
+def open_rig(args, config, realtime: bool = False, start: bool = True, channel: str | None = None):
+    """The rig of `config`, behind the simulated drives of its axes and sim: section if --sim (lockstep
+    unless `realtime`; the waits on them at least IN_PROCESS_SIM_TIMEOUTS). `channel`: with --sim the
+    virtual channel they meet on, whatever bus the rig file names (an experiment or a session on a real
+    rig's file); without it --sim needs the file's bus to be the virtual one."""
     # canopen logs an SDO timeout before drives raises it as NodeNotResponding: one line is enough
     logging.getLogger("canopen").setLevel(logging.CRITICAL)
     with contextlib.ExitStack() as stack:
         if args.sim:
             from sim_bus import SimRig
 
-            if config.bus.interface != "virtual":
+            if channel is not None:
+                config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, interface="virtual",
+                                                                             channel=channel))
+            elif config.bus.interface != "virtual":
                 from drives.errors import ConfigError
                 raise ConfigError("config.bus.interface", config.bus.interface, "--sim needs the virtual bus")
-            stack.enter_context(SimRig(channel=config.bus.channel, node_ids=config.node_ids,
-                                       config=_sim_section(args.config), lockstep=not realtime))
+            stack.enter_context(SimRig(channel=config.bus.channel, node_ids=config.node_ids, config=args.config,
+                                       lockstep=not realtime))
             config = with_in_process_timeouts(config)
         yield stack.enter_context(Rig.open(config, realtime=realtime or not args.sim, start=start))
-
-
-def _sim_section(path):
-    """The `sim:` section of the rig file, if it has one (sim_bus reads it)."""
-    if not path:
-        return None
-    with open(path) as f:
-        data = yaml.safe_load(f) or {}
-    return {"sim": data["sim"]} if isinstance(data, dict) and data.get("sim") else None
 
 
 def bus_errors(run):

@@ -2,13 +2,12 @@
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 import sys
 
 from axisrig.arg_types import finite_number, positive_number
-from axisrig.drives_cmd import bus_errors, with_in_process_timeouts
+from axisrig.drives_cmd import bus_errors, open_rig
 
 
 def _numbers(items: list[str]) -> list[float]:
@@ -173,7 +172,6 @@ def _experiment_axis(args, check=lambda axis_config: None):
     from axisrig.errors import UserError
     from axisrig.out_folder import out_folder
     from drives.config import default_config, load_config
-    from drives.rig import Rig
     from ident.drive_axis import DriveAxis
 
     config = load_config(args.config) if args.config else default_config()
@@ -182,16 +180,8 @@ def _experiment_axis(args, check=lambda axis_config: None):
     check(config.axis(args.axis))
     if not args.config:   # that axis alone: the experiment moves no other
         config = default_config(node_ids=(args.axis,))
-    with contextlib.ExitStack() as stack:
-        stack.enter_context(out_folder("--out", args.out))   # before the axis moves: a file in the way is refused
-        if args.sim:
-            from sim_bus import SimRig
-
-            channel = f"axisrig-ident-{os.getpid()}"
-            config = with_in_process_timeouts(dataclasses.replace(
-                config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel)))
-            stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=args.config))
-        rig = stack.enter_context(Rig.open(config))
+    # the folder before the axis moves: a file in the way is refused
+    with out_folder("--out", args.out), open_rig(args, config, channel=f"axisrig-ident-{os.getpid()}") as rig:
         yield DriveAxis(rig, args.axis)
 
 

@@ -10,8 +10,6 @@ was done, and the next run with the same --out continues from there.
 """
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import json
 import os
 import sys
@@ -19,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from axisrig.drives_cmd import bus_errors, rig_config, with_in_process_timeouts
+from axisrig.drives_cmd import bus_errors, open_rig, rig_config
 from axisrig.out_folder import out_folder
 
 
@@ -64,24 +62,6 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
     return truth
 
 
-@contextlib.contextmanager
-def _open(args, config, rig_data):
-    """(rig, the config it was opened with): the bus of --config, or an in-process simulated rig (--sim,
-    whose waits are at least IN_PROCESS_SIM_TIMEOUTS: its drives share the host's cores)."""
-    from drives.rig import Rig
-
-    with contextlib.ExitStack() as stack:
-        if args.sim:
-            from sim_bus import SimRig
-
-            channel = f"axisrig-session-{os.getpid()}"
-            config = with_in_process_timeouts(dataclasses.replace(
-                config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel)))
-            sim = {"sim": rig_data["sim"]} if rig_data.get("sim") else None
-            stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=sim))
-        yield stack.enter_context(Rig.open(config)), config
-
-
 @bus_errors
 def run(args) -> int:
     from ident.session import run_session
@@ -93,8 +73,8 @@ def run(args) -> int:
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None
     terminal = sys.stderr.isatty()
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if terminal else (lambda line: None)
-    with out_folder("--out", args.out) as out, _open(args, config, rig_data) as (rig, opened):
-        result = run_session(rig, opened, rig_data, settings, out, base_dir, truth, args.redo, say)
+    with out_folder("--out", args.out) as out, open_rig(args, config, channel=f"axisrig-session-{os.getpid()}") as rig:
+        result = run_session(rig, rig.config, rig_data, settings, out, base_dir, truth, args.redo, say)
     if args.json:
         print(json.dumps(result))
     else:
