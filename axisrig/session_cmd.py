@@ -65,11 +65,12 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
 @bus_errors
 def run(args) -> int:
     from ident.session import run_session
-    from ident.session_config import session_settings
+    from ident.session_config import check_within_limits, session_settings
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config, config)
     settings = session_settings(rig_data.get("session"), config.node_ids)
+    check_within_limits(settings, config)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None
     terminal = sys.stderr.isatty()
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if terminal else (lambda line: None)

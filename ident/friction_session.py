@@ -109,6 +109,11 @@ def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str 
     return passes
 
 
+def map_run_up_rad(settings: FrictionSettings, speed_rad_s: float) -> float:
+    """The run-up of run_map's passes at this speed: RUN_UP_SETTLE_S at least, the loops settle before the range."""
+    return max(settings.run_up_rad, speed_rad_s * RUN_UP_SETTLE_S)
+
+
 def run_map(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
             progress: Progress = no_progress) -> dict:
     """The friction map of thesis 4.4 in both directions: the range crossed at the low and the high
@@ -118,8 +123,7 @@ def run_map(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Pat
     plan = [(f"{speed}_{way}", getattr(settings, f"{speed}_speed_rad_s"), way == "down")
             for speed in ("low", "high") for way in ("up", "down")]
     for number, (name, speed, down) in enumerate(plan):
-        # the run-up lasts RUN_UP_SETTLE_S at least: the loops settle before the range
-        way = replace(settings, run_up_rad=max(settings.run_up_rad, speed * RUN_UP_SETTLE_S))
+        way = replace(settings, run_up_rad=map_run_up_rad(settings, speed))
         if down:
             way = replace(way, start_rad=settings.end_rad, end_rad=settings.start_rad)
         passes[name] = run_pass(axis, way, speed, None, out_dir, f"friction_{name}")

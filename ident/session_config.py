@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 from drives.config import DRIVE_CYCLE_S
 from ident.errors import IdentError
-from ident.friction_session import FrictionSettings
+from ident.friction_session import FrictionSettings, map_run_up_rad
 from ident.oscillation_session import OscillationSettings
 from ident.pendulum_session import SwingSettings
 from ident.prbs_session import PrbsSettings
@@ -107,3 +107,28 @@ def session_settings(data, node_ids) -> SessionSettings:
     settings.oscillation.check()
     settings.friction.check()
     return settings
+
+
+def check_within_limits(settings: SessionSettings, config) -> None:
+    """The friction map's passes (both ways, at the high speed's run-up) and the check move's ends within
+    every axis' position limits, and the high speed within its velocity limits (drives.config: the
+    `AxisConfig.limits` of `config`), before the rig starts: the stream would refuse them minutes into
+    the session, naming a sample (axis1.theta[73527]), not the field."""
+    friction = settings.friction
+    run_up = map_run_up_rad(friction, friction.high_speed_rad_s)
+    low, high = min(friction.start_rad, friction.end_rad) - run_up, max(friction.start_rad, friction.end_rad) + run_up
+    for axis in config.axes:
+        lim = axis.limits
+        limits = f"axis {axis.node_id}'s position limits [{lim.position_min:g}, {lim.position_max:g}] rad"
+        if not (lim.position_min <= low and high <= lim.position_max):
+            raise SessionConfigError(f"session.friction: start_rad {friction.start_rad:g} .. end_rad {friction.end_rad:g}"
+                                     f" with the passes' {run_up:g} rad run-up reach {low:g} .. {high:g} rad, "
+                                     f"beyond {limits}")
+        if not friction.high_speed_rad_s <= min(lim.omega_max, -lim.omega_min):
+            raise SessionConfigError(f"session.friction.high_speed_rad_s is {friction.high_speed_rad_s:g}; the passes "
+                                     f"go both ways within axis {axis.node_id}'s velocity limits "
+                                     f"[{lim.omega_min:g}, {lim.omega_max:g}] rad/s")
+        for name in ("start_rad", "to_rad"):
+            value = getattr(settings.check, name)
+            if not lim.position_min <= value <= lim.position_max:
+                raise SessionConfigError(f"session.check.{name} is {value:g}; it must lie within {limits}")

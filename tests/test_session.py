@@ -215,6 +215,25 @@ def test_a_check_move_that_ends_off_target_is_exit_1_not_0(resumed, capsys, tmp_
     assert result["status"] == "complete" and all(result["check"]["stopped_by"].values())
 
 
+@pytest.mark.parametrize("section, message", [
+    ("check: {to_rad: 5}", "session.check.to_rad is 5; it must lie within axis 1's position limits [-1, 1] rad"),
+    ("friction: {start_rad: -0.95, end_rad: 0.05}", "session.friction: start_rad -0.95 .. end_rad 0.05 with the "
+                                                     "passes' 0.0761662 rad run-up reach -1.02617 .. 0.126166 rad"),
+    ("friction: {high_speed_rad_s: 3}", "session.friction.high_speed_rad_s is 3; the passes go both ways within"),
+])
+def test_experiments_beyond_the_axis_limits_are_refused_before_the_session_starts(capsys, tmp_path, section, message):
+    """The stream refused them once the session got there (the check move after every step), naming a
+    sample of the motion; the rig file's field is named before the rig opens, and no --out is left."""
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(RIG.replace("session:\n", f"session:\n  {section}\n").replace(
+        "  friction: {start_rad: -0.05, end_rad: 0.05}\n", "" if section.startswith("friction") else
+        "  friction: {start_rad: -0.05, end_rad: 0.05}\n"))
+    assert main(["session", "--sim", "--config", str(rig), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not (tmp_path / "s").exists()
+
+
 def test_a_missing_rig_file_is_one_line_and_exit_2(capsys, tmp_path):
     assert main(["session", "--sim", "--config", str(tmp_path / "no-such-rig.yaml"), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
