@@ -18,8 +18,8 @@ from drives.stream import TRACE_MAX_SAMPLES
 TRACE_COLUMNS = ["t_s", "theta_rad", "omega_rad_s", "tau_ref_nm", "tau_nm"]
 
 # The longest motion one experiment streams at a time (s): the drive traces 100 000 samples, 40 s at its 0.4 ms
-# cycle (coarser beyond); a second is left for the approach or return and the stream's settle. Longer is a typo
-# (periods 1e8: 186 GiB of samples), refused before the rig starts.
+# cycle (coarser beyond); a second is left for a short approach or the return and the stream's settle. Longer
+# is a typo (periods 1e8: 186 GiB of samples), refused before the rig starts.
 LONGEST_MOTION_S = TRACE_MAX_SAMPLES * DRIVE_CYCLE_S - 1.0
 
 # progress(done, total): long experiments report how far they are.

@@ -16,7 +16,7 @@ import numpy as np
 from ident.errors import ExperimentConfigError
 from ident.experiment_axis import LONGEST_MOTION_S, TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.friction import BIN_WIDTH_RAD, FrictionMap, friction_map, rms
-from ident.motion import constant_speed_pass, smooth_move
+from ident.motion import approach_move, constant_speed_pass
 from ident.recording import RecordingWriter
 
 FRICTION_COLUMNS = TRACE_COLUMNS + ["tau_ff_nm"]
@@ -72,7 +72,7 @@ def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: floa
     angles, cruise = constant_speed_pass(settings.start_rad, settings.end_rad, speed_rad_s, settings.run_up_rad,
                                          axis.cycle_s)
     theta_now, _ = axis.state()
-    approach = smooth_move(theta_now, angles[0], APPROACH_S, axis.cycle_s)
+    approach = approach_move(theta_now, angles[0], APPROACH_S, axis.cycle_s)
     motion = np.concatenate((approach, angles))
     tau_ff = feedforward.feedforward(motion) if feedforward is not None else np.zeros(len(motion))
     trace = axis.follow(motion, tau_ff)

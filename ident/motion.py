@@ -11,6 +11,18 @@ def smooth_move(start_rad: float, end_rad: float, duration_s: float, cycle_s: fl
     return start_rad + (end_rad - start_rad) * (phase - np.sin(2 * np.pi * phase) / (2 * np.pi))
 
 
+# An experiment's move to where it starts peaks at most this fast (rad/s, arm): half the default rig's limit.
+APPROACH_SPEED_RAD_S = 1.0
+
+
+def approach_move(start_rad: float, end_rad: float, shortest_s: float, cycle_s: float) -> np.ndarray:
+    """smooth_move over shortest_s, or longer where the distance needs it: its peak speed, 2 |end - start| /
+    duration, at most APPROACH_SPEED_RAD_S (0.5 s to a friction range 0.55 rad away peaked at 2.2 rad/s, and
+    the stream refused it against the default rig's 2 rad/s once the rig had started)."""
+    duration_s = max(shortest_s, 2.0 * abs(end_rad - start_rad) / APPROACH_SPEED_RAD_S)
+    return smooth_move(start_rad, end_rad, duration_s, cycle_s)
+
+
 def ramp_in_sine(amplitude_rad: float, omega_rad_s: float, ramp_periods: int, periods: int,
                  cycle_s: float) -> tuple[np.ndarray, int]:
     """A sin(omega t) whose amplitude rises smoothly over the first ramp_periods, then `periods` full ones.

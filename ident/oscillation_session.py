@@ -34,7 +34,7 @@ import numpy as np
 from drives.feedforward import FrictionMap
 from ident.errors import ExperimentConfigError
 from ident.experiment_axis import LONGEST_MOTION_S, TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
-from ident.motion import ramp_in_sine, smooth_move
+from ident.motion import approach_move, ramp_in_sine, smooth_move
 from ident.oscillation import ALPHA, OscillationInertia, chosen_inertia, oscillation_inertia
 from ident.recording import RecordingWriter
 
@@ -92,7 +92,7 @@ def run_oscillation(axis: ExperimentAxis, settings: OscillationSettings, out_dir
     settings.check()
     theta_0, _ = axis.state()
     if centre_rad is not None:
-        approach = smooth_move(theta_0, centre_rad, APPROACH_S, axis.cycle_s)
+        approach = approach_move(theta_0, centre_rad, APPROACH_S, axis.cycle_s)
         axis.follow(approach, _feedforward(friction, approach, axis.cycle_s))
         theta_0 = centre_rad
     results = []

@@ -14,7 +14,7 @@ import numpy as np
 from drives.stream import TRACE_MAX_SAMPLES
 from ident.errors import ExperimentConfigError
 from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis
-from ident.motion import smooth_move
+from ident.motion import approach_move
 from ident.pendulum import PendulumResult, inertia_from_swing
 from ident.recording import RecordingWriter
 
@@ -47,7 +47,7 @@ def run_free_swing(axis: ExperimentAxis, settings: SwingSettings, out_dir: str |
     """Move to start_rad, release, trace the swing into `pendulum_swing.csv`, and evaluate it."""
     settings.check()
     theta_now, _ = axis.state()
-    move = smooth_move(theta_now, settings.start_rad, MOVE_S, axis.cycle_s)
+    move = approach_move(theta_now, settings.start_rad, MOVE_S, axis.cycle_s)
     axis.follow(move, np.zeros(len(move)))
     trace = axis.swing(settings.swing_s, settings.sample_time_s)
     with RecordingWriter(out_dir, "pendulum_swing", TRACE_COLUMNS, {**asdict(settings), "experiment": "pendulum"}) \

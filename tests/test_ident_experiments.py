@@ -173,3 +173,21 @@ def test_axis_model_file_holds_what_identification_found(tmp_path):
     data = read_axis_model(path)
     assert data["inertia"] == 0.2203 and data["gear"] == 33.0 and data["h"] == 0.0004
     assert json.loads(json.dumps(data))["identified"]["inertia"] == "oscillation 10 Hz"
+
+
+def test_a_friction_range_far_from_the_axis_is_approached_within_the_speed_limit(tmp_path):
+    """0.5 s from 0 to the run-up point of a range at 0.6..0.65 rad (0.55 rad away) peaked at 2.2 rad/s:
+    the stream refused the pass against the default rig's 2 rad/s, after the rig had started."""
+    from ident.friction_session import run_pass
+    from ident.motion import APPROACH_SPEED_RAD_S
+
+    class Recording(PlantAxis):
+        def follow(self, theta_rad, tau_ff_nm, trace_sample_s=None):
+            self.peak_speed = np.max(np.abs(np.diff(theta_rad))) / self.cycle_s
+            return super().follow(theta_rad, tau_ff_nm, trace_sample_s)
+
+    axis = Recording(AxisPlant(holding_brake=False))
+    settings = FrictionSettings(start_rad=0.6, end_rad=0.65)
+    result = run_pass(axis, settings, settings.high_speed_rad_s, None, tmp_path, "friction_far")
+    assert axis.peak_speed <= APPROACH_SPEED_RAD_S * (1 + 1e-9)
+    assert len(result.friction.theta_rad) > 0 and (tmp_path / "friction_far.csv").exists()
