@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import robot as rb
+from axisrig.out_folder import out_folder
 from axisrig.stream_robot import DEFAULT_CYCLE, DEFAULT_RIG, comparison, stream_robot
 from drives.config import load_config
 from tests.cli_run import run
@@ -29,8 +30,8 @@ def _rig():
 
 
 def _stream(tmp_path, waypoints, kinds):
-    runs, _ = stream_robot(_rig(), None, (None, None, str(waypoints)), kinds, lambda: tmp_path, 0.05,
-                           log=lambda line: None)
+    runs, _ = stream_robot(_rig(), None, (None, None, str(waypoints)), kinds, lambda: out_folder("--out", tmp_path),
+                           0.05, log=lambda line: None)
     return runs
 
 
