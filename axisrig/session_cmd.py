@@ -2,14 +2,14 @@
 
 The flow is ident/session.py. Prints a short summary per axis (or `--json`:
 `axes` by node, `rig_file`, `report`, `check`, `status`); progress on a
-terminal only. A drive or bus failure is one line and exit 1, Ctrl-C exit 130;
+terminal only. A check-move stream that a drive stopped or that ended off target
+(outside the rig file's in-position window) is one line and exit 1 after the
+summary. A drive or bus failure is one line and exit 1, Ctrl-C exit 130;
 both leave the finished recordings, DIR/session.json and the report of what
 was done, and the next run with the same --out continues from there.
 """
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import json
 import os
 import sys
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from axisrig.drives_cmd import bus_errors, rig_config, with_in_process_timeouts
+from axisrig.drives_cmd import bus_errors, open_rig, rig_config
 from axisrig.out_folder import out_folder
 
 
@@ -62,42 +62,29 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
     return truth
 
 
-@contextlib.contextmanager
-def _open(args, config, rig_data):
-    """(rig, the config it was opened with): the bus of --config, or an in-process simulated rig (--sim,
-    whose waits are at least IN_PROCESS_SIM_TIMEOUTS: its drives share the host's cores)."""
-    from drives.rig import Rig
-
-    with contextlib.ExitStack() as stack:
-        if args.sim:
-            from sim_bus import SimRig
-
-            channel = f"axisrig-session-{os.getpid()}"
-            config = with_in_process_timeouts(dataclasses.replace(
-                config, bus=dataclasses.replace(config.bus, interface="virtual", channel=channel)))
-            sim = {"sim": rig_data["sim"]} if rig_data.get("sim") else None
-            stack.enter_context(SimRig(channel=channel, node_ids=config.node_ids, config=sim))
-        yield stack.enter_context(Rig.open(config)), config
-
-
 @bus_errors
 def run(args) -> int:
     from ident.session import run_session
-    from ident.session_config import session_settings
+    from ident.session_config import check_within_limits, session_settings
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config, config)
-    out = out_folder("--out", args.out)
     settings = session_settings(rig_data.get("session"), config.node_ids)
+    check_within_limits(settings, config)
     truth = sim_truth(rig_data, config.node_ids) if args.sim or rig_data.get("sim") else None
     terminal = sys.stderr.isatty()
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if terminal else (lambda line: None)
-    with _open(args, config, rig_data) as (rig, opened):
-        result = run_session(rig, opened, rig_data, settings, out, base_dir, truth, args.redo, say)
+    with out_folder("--out", args.out) as out, open_rig(args, config, channel=f"axisrig-session-{os.getpid()}") as rig:
+        result = run_session(rig, rig.config, rig_data, settings, out, base_dir, truth, args.redo, say)
     if args.json:
         print(json.dumps(result))
     else:
         print("\n".join(summary_lines(result)))
+    stops = [f"{name}: {why}" for name, why in ((result["check"] or {}).get("stopped_by") or {}).items() if why]
+    if stops:   # as a stream's: an axis off target (not settled in its window) is never exit 0
+        print(f"axisrig: the check move's streams stopped ({'; '.join(stops)}); report in {result['report']}",
+              file=sys.stderr)
+        return 1
     return 0
 
 

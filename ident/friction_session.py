@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from ident.errors import ExperimentConfigError
-from ident.experiment_axis import TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
+from ident.experiment_axis import LONGEST_MOTION_S, TRACE_COLUMNS, ExperimentAxis, Progress, no_progress, window
 from ident.friction import BIN_WIDTH_RAD, FrictionMap, friction_map, rms
-from ident.motion import constant_speed_pass, smooth_move
+from ident.motion import approach_move, constant_speed_pass
 from ident.recording import RecordingWriter
 
 FRICTION_COLUMNS = TRACE_COLUMNS + ["tau_ff_nm"]
@@ -41,6 +41,17 @@ class FrictionSettings:
                 f"speeds {self.low_speed_rad_s}, {self.high_speed_rad_s} rad/s must satisfy 0 < low < high")
         if not self.run_up_rad > 0:
             raise ExperimentConfigError(f"run_up_rad is {self.run_up_rad}; it must be > 0")
+        # a pass: run up from rest over run_up_rad (twice the cruise's time), cruise, stop the same way
+        longest_s = (abs(self.end_rad - self.start_rad) + 4 * self.run_up_rad) / self.low_speed_rad_s
+        if not longest_s <= LONGEST_MOTION_S:
+            raise ExperimentConfigError(
+                f"low_speed_rad_s {self.low_speed_rad_s:g} over {self.start_rad:g}..{self.end_rad:g} rad lasts "
+                f"{longest_s:g} s a pass; at most {LONGEST_MOTION_S:g} s (one motion, traced at the drive cycle)")
+
+    def travel_rad(self) -> tuple[float, float]:
+        """The lowest and the highest angle a pass reaches (rad): the range and its run-up beyond each end."""
+        low, high = sorted((self.start_rad, self.end_rad))
+        return low - self.run_up_rad, high + self.run_up_rad
 
 
 @dataclass(frozen=True)
@@ -61,7 +72,7 @@ def run_pass(axis: ExperimentAxis, settings: FrictionSettings, speed_rad_s: floa
     angles, cruise = constant_speed_pass(settings.start_rad, settings.end_rad, speed_rad_s, settings.run_up_rad,
                                          axis.cycle_s)
     theta_now, _ = axis.state()
-    approach = smooth_move(theta_now, angles[0], APPROACH_S, axis.cycle_s)
+    approach = approach_move(theta_now, angles[0], APPROACH_S, axis.cycle_s)
     motion = np.concatenate((approach, angles))
     tau_ff = feedforward.feedforward(motion) if feedforward is not None else np.zeros(len(motion))
     trace = axis.follow(motion, tau_ff)
@@ -98,6 +109,11 @@ def run_friction(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str 
     return passes
 
 
+def map_run_up_rad(settings: FrictionSettings, speed_rad_s: float) -> float:
+    """The run-up of run_map's passes at this speed: RUN_UP_SETTLE_S at least, the loops settle before the range."""
+    return max(settings.run_up_rad, speed_rad_s * RUN_UP_SETTLE_S)
+
+
 def run_map(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Path,
             progress: Progress = no_progress) -> dict:
     """The friction map of thesis 4.4 in both directions: the range crossed at the low and the high
@@ -107,8 +123,7 @@ def run_map(axis: ExperimentAxis, settings: FrictionSettings, out_dir: str | Pat
     plan = [(f"{speed}_{way}", getattr(settings, f"{speed}_speed_rad_s"), way == "down")
             for speed in ("low", "high") for way in ("up", "down")]
     for number, (name, speed, down) in enumerate(plan):
-        # the run-up lasts RUN_UP_SETTLE_S at least: the loops settle before the range
-        way = replace(settings, run_up_rad=max(settings.run_up_rad, speed * RUN_UP_SETTLE_S))
+        way = replace(settings, run_up_rad=map_run_up_rad(settings, speed))
         if down:
             way = replace(way, start_rad=settings.end_rad, end_rad=settings.start_rad)
         passes[name] = run_pass(axis, way, speed, None, out_dir, f"friction_{name}")

@@ -107,11 +107,13 @@ def test_plan_batch_names_a_key_it_does_not_know_in_place(capsys, tmp_path):
 
 
 def test_a_settle_longer_than_the_drive_trace_holds_is_refused_not_an_encoding_traceback(capsys, tmp_path):
-    """0x2300:3 takes at most 10000 ticks of 0.1 ms: 100000 samples of 1 s are the longest trace, 1e5 s."""
-    code = main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "1e6", "--out", str(tmp_path)])
+    """0x2300:3 takes at most 10000 ticks of 0.1 ms: 100000 samples of 1 s are the longest trace, 1e5 s.
+    Refused inside the stream, it left the --out folder it had made, empty."""
+    code = main(["stream", "--sim", "--axis", "1", "--to", "0.05", "--settle", "1e6", "--out", str(tmp_path / "a/b")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and err[-1].startswith("axisrig: settle_s = 1000000.0: the move and its settle")
     assert "than the drive trace holds (100000 s)" in err[-1]
+    assert not list(tmp_path.iterdir())   # nothing recorded, no folder made
 
 
 @pytest.mark.parametrize("to", ["0.05", "0.3,-0.75,0.1"])
@@ -218,7 +220,7 @@ def test_a_retarget_due_after_the_moves_last_sample_is_refused_before_the_stream
     err = refused(capsys, "stream", "--sim", "--axis", "1", "--to", "0.05", "--retarget-at", "100", "--to", "0.1",
                   "--out", tmp_path / "out")
     assert err.startswith("axisrig: retarget at_s = 100.0: is at or after the move's last sample (")
-    assert not list((tmp_path / "out").iterdir())   # nothing streamed, nothing recorded
+    assert not (tmp_path / "out").exists()   # nothing streamed, nothing recorded
 
 
 def test_a_path_that_passes_near_a_singularity_between_its_waypoints_is_refused(capsys, tmp_path):
@@ -268,3 +270,37 @@ def test_an_axis_stream_option_given_with_robot_is_refused_not_ignored(capsys, t
                   "--out", tmp_path / "out")
     assert err.startswith(f"axisrig: {option[0]} = ") and "is an option of the --axis stream" in err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, rule", [
+    (["prbs", "--samples", "100000000"], "samples 100000000 per record: with the 0.02 s tail the drive would trace "
+                                         "100000200 samples of 0.0001 s; its trace holds 100000"),
+    (["prbs", "--seed", "0"], "seed 0 with records 3 must lie in 1..2045"),
+    (["oscillation", "--periods", "100000000"], "periods 100000000 and ramp_periods 3 at 5 Hz last 2e+07 s; at most 39 s"),
+    (["friction", "--low-speed", "1e-9"], "low_speed_rad_s 1e-09 over 0..0.2 rad lasts 4e+08 s a pass; at most 39 s"),
+    (["friction", "--end", "50"], "--end = 50: the passes run to 50.05 rad with their 0.05 rad run-up, outside the "
+                                  "position limits [-1, 1] rad of axis 1"),
+    (["friction", "--start", "0.5", "--end", "-0.96"], "--end = -0.96: the passes run to -1.01 rad"),
+    (["friction", "--high-speed", "50"], "--high-speed = 50: above the axis' velocity limit 2 rad/s"),
+], ids=lambda value: " ".join(value[:2]) if isinstance(value, list) else "")
+def test_an_experiment_the_rig_cannot_run_is_refused_before_it_starts(capsys, tmp_path, argv, rule):
+    """The PRBS trace was refused by the drive (0x2300:4) after the rig had started and a record's commands
+    were written; 1e8 periods allocated 186 GiB (a traceback); a pass past the position limits was named by
+    the stream as axis1.theta[73527]."""
+    err = refused(capsys, "ident", *argv, "--sim", "--out", tmp_path / "out")
+    assert rule in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_that_was_there_is_kept_and_one_with_recordings_too(tmp_path):
+    """out_folder removes on a failure only the folders it made that are still empty."""
+    from axisrig.out_folder import out_folder
+
+    (tmp_path / "there").mkdir()
+    with pytest.raises(KeyError), out_folder("--out", tmp_path / "there" / "new" / "leaf"):
+        raise KeyError("a refusal")
+    assert [p.name for p in tmp_path.iterdir()] == ["there"] and not list((tmp_path / "there").iterdir())
+    with pytest.raises(KeyError), out_folder("--out", tmp_path / "there" / "new") as out:
+        (out / "monitor.csv").write_text("t_s\n")
+        raise KeyError("stopped after the first recording")
+    assert (tmp_path / "there" / "new" / "monitor.csv").read_text() == "t_s\n"
