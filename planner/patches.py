@@ -7,8 +7,38 @@ trajectory from the start that meets the finish's velocity and torque exactly;
 the position it ends at, its value, tells how far it ends from the finish.
 
 A patch record: [value, forward path, backward path, p, q, u_sync, a, b].
+
+Held stretches. Most switch samples p of a scan have no window within the u
+limits (on a seeded 1340-sample case, 2 of 8761 windows were), and where both
+paths hold u = 0 (at a torque limit or in a cruise) the windows' controls are
+linear in p, so the scan steps over such p without looking at them
+(`_held_room`). With constant dynamics, for a window (p, q), j = n - p - q - 2,
+let s = a + b = (tau_B[j] - tau_F[p]) / h - u_sync q and Phi = a (q + 1); from
+`sync.window_controls`,
+
+    Phi = omega_B[j] / (k h^2) - tau_B[j] / (2 h)
+          - omega_F[p] / (k h^2) - tau_F[p] (q + 3/2) / h - c (q + 2) / h - u_sync (q^2 + q) / 2.
+
+One step p -> p + 1 at the same q (j -> j - 1; each path's exact ZOH step, u_F
+of the forward path from p, u_B of the backward one from j to j - 1) gives
+
+    Phi(p + 1) = Phi(p) + s(p) + u_sync q - (q + 2) u_F,   s(p + 1) = s(p) + u_B - u_F.
+
+Where every step involved holds (u_F = u_B = 0, `HELD`), s stays and a moves by
+g = (s + u_sync q) / (q + 1) per sample, b = s - a by -g: d samples below p,
+a - d g and b + d g. So p's run of q (`_q_run`; a q outside it keeps a + b
+outside [2 u_min, 2 u_max] below p too, as long as the two q just outside it
+stay out by more than the drift and the run is not cut by q_top, which can grow
+below p) tells every window of the stretch, and the p where some window's a and
+b both fall within the limits (widened by what the held steps' rounding-sized u
+and the states' rounding can move them) are the only ones looked at; the
+others are stepped over. A skipped window is one `controls_within` refuses, so
+the scan's result is the same, patch for patch (N and trajectories bit for bit
+the same on all 1900 bench cases of seeds 11, 3, 5, varying ones included).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -102,6 +132,93 @@ def _cruise_start(paths, i):
     return start
 
 
+# A path step whose torque changes by less than this (of the u range, times h) holds u = 0 up to
+# rounding (a torque limit or a cruise): the scan skips held stretches (`_held_room`).
+HELD = 1e-12
+
+
+@njit(cache=True)
+def _held_starts(paths, i, count, h, u_range):
+    """starts[s]: the least s' <= s from which path i's steps s' -> s' + 1, ..., s - 1 -> s all hold (`HELD`)."""
+    starts = np.empty(count, dtype=np.int64)
+    threshold = HELD * u_range * h
+    for s in range(count):
+        held = s > 0 and abs(paths[i, s, 2] - paths[i, s - 1, 2]) <= threshold
+        starts[s] = starts[s - 1] if held else s
+    return starts
+
+
+@njit(cache=True)
+def _held_ends(paths, i, count, h, u_range):
+    """ends[s]: the greatest s' >= s up to which path i's steps s -> s + 1, ..., s' - 1 -> s' all hold."""
+    ends = np.empty(count, dtype=np.int64)
+    threshold = HELD * u_range * h
+    for s in range(count - 1, -1, -1):
+        held = s < count - 1 and abs(paths[i, s + 1, 2] - paths[i, s, 2]) <= threshold
+        ends[s] = ends[s + 1] if held else s
+    return ends
+
+
+@njit(cache=True)
+def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi, held_b, h, k, c, limits):
+    """How many switch samples below p (at most room) have no window within the u limits on
+    backward path bi, where both paths hold (module docstring, "Held stretches"); 0: none known.
+
+    q_first..q_last: p's q run (`_q_run`) within [q_bottom, q_top]; held_b: `_held_ends` of the
+    backward path (its samples j and j + 1 are a real step apart).
+    """
+    u_min, u_max = limits[0], limits[1]
+    if q_last >= q_top:
+        return 0   # the run may grow with the q allowed below p
+    u_range = u_max - u_min
+    tau_abs = max(abs(limits[2]), abs(limits[3])) + abs(c)
+    speed = max(abs(limits[4]), abs(limits[5]))
+    # the backward steps of every window (and of q_first - 1, q_last + 1) of the stretch must hold
+    q_low = q_first - 1 if q_first > q_bottom else q_first
+    j_low = n - p - (q_last + 1) - 2
+    j_high = n - p - q_low - 2
+    if j_low < 0:
+        return 0
+    room = min(room, held_b[j_low] - j_high)
+    if room <= 0:
+        return 0
+    m = float(room)
+    # |u| of a held step, and what it and rounding move a, b and a + b over the stretch (a units)
+    u_held = HELD * u_range + 1e-15 * tau_abs / h
+    spread = 1e-14 * (m + 4.0) * (speed / (k * h * h) + tau_abs * (q_last + 3.0) / h) + 1e-9 * u_range
+    sign = 1.0 if u_sync < 0 else -1.0
+    near = 2.0 * u_min if sign > 0 else -2.0 * u_max
+    far = 2.0 * u_max if sign > 0 else -2.0 * u_min
+    total_margin = 2.0 * u_held * m + spread
+    if q_low < q_first and sign * _sync_total(n, p, q_low, x[2], u_sync, bwd, bi, h) >= near - total_margin:
+        return 0
+    if sign * _sync_total(n, p, q_last + 1, x[2], u_sync, bwd, bi, h) <= far + total_margin:
+        return 0
+    for q in range(q_first, q_last + 1):
+        j = n - p - q - 2
+        a, b = window_controls(x[1], x[2], q, u_sync, bwd[bi, j, 1], bwd[bi, j, 2], h, k, c)
+        # d samples below p: a - d g and b + d g, g = (a + b + u_sync q) / (q + 1)
+        g = (a + b + u_sync * q) / (q + 1.0)
+        margin = u_held * (m * m + (q + 3.0) * m) / (q + 1.0) + spread
+        low = u_min - 2.0 * u_held * m - margin
+        high = u_max + 2.0 * u_held * m + margin
+        d_low, d_high = 1.0, m
+        for value, slope in ((a, -g), (b, g)):
+            # value + d slope within [low, high]
+            if slope == 0.0:
+                if not low <= value <= high:
+                    d_high = 0.0
+            else:
+                d1, d2 = (low - value) / slope, (high - value) / slope
+                d_low = max(d_low, min(d1, d2))
+                d_high = min(d_high, max(d1, d2))
+        if d_low <= d_high:
+            room = min(room, int(math.ceil(d_low)) - 1)
+            if room <= 0:
+                return 0
+    return room
+
+
 @njit(cache=True)
 def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, limits,
                  theta0, dtheta, k_table, c_table, tol, mirrored):
@@ -137,14 +254,30 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
         cruise_b[bi] = _cruise_start(bwd, bi)
     p_top = min(n - 2, last_f)
     p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
+    held_b = np.empty((n_back, last_b + 1), dtype=np.int64)
+    if constant:
+        for bi in backward_set:
+            held_b[bi] = _held_ends(bwd, bi, last_b + 1, h, u_max - u_min)
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
+        held_f = _held_starts(fwd, fi, p_top + 1, h, u_max - u_min) if constant else np.empty(0, dtype=np.int64)
         step = -1
+        skipped = False
+        # a held stretch that gave no room is tried again only this many samples lower (doubling)
+        backoff = 1
+        retry_at = p_top
         while step < p_top:
             step += 1
             # p_first down to 0, then p_top down to p_first + 1
             p = p_first - step if step <= p_first else p_top + p_first + 1 - step
-            after_next = p != p_first and p != p_top   # p + 1 was looked at just before
+            after_next = p != p_first and p != p_top and not skipped   # p + 1 was looked at just before
+            skipped = False
+            # held stretch below p within this part of the order (`_held_room`)
+            room = p - held_f[p] if constant and p <= retry_at else 0
+            if step <= p_first:
+                room = min(room, p)
+            else:
+                room = min(room, p - p_first - 1)
             repeated = not mirrored   # every patch of this p repeats one of p + 1 (the skip below)
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
@@ -172,6 +305,9 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                                          runs[si, bi, 0], runs[si, bi, 1])
                     runs[si, bi, 0] = first
                     runs[si, bi, 1] = last
+                    if room > 0:
+                        room = _held_room(n, p, room, x, first, last, q_bottom, q_top, u_sync, bwd, bi, held_b[bi],
+                                          h, k, c, limits)
                     if (constant and after_next and cruise_f <= p and n - p - 3 - last >= cruise_b[bi]
                             and fwd[fi, p, 1] == bwd[bi, cruise_b[bi], 1] and fwd[fi, p, 2] == bwd[bi, cruise_b[bi], 2]):
                         # both paths cruise at one velocity over this whole run: its patches are those
@@ -206,6 +342,13 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                 # so do those of every p down to cruise_f: the forward path's state, the q runs and
                 # the backward states they meet stay the same (j only grows into the cruise)
                 step += p - cruise_f
+            elif room > 0:
+                step += room
+                skipped = True
+                backoff = 1
+            elif constant and p <= retry_at and p > held_f[p]:
+                retry_at = p - backoff
+                backoff *= 2
     return hi, lo
 
 
