@@ -137,26 +137,31 @@ def _cruise_start(paths, i):
 HELD = 1e-12
 
 
-@njit(cache=True)
-def _held_starts(paths, i, count, h, u_range):
-    """starts[s]: the least s' <= s from which path i's steps s' -> s' + 1, ..., s - 1 -> s all hold (`HELD`)."""
-    starts = np.empty(count, dtype=np.int64)
-    threshold = HELD * u_range * h
-    for s in range(count):
-        held = s > 0 and abs(paths[i, s, 2] - paths[i, s - 1, 2]) <= threshold
-        starts[s] = starts[s - 1] if held else s
-    return starts
+@njit(cache=True, inline="always")
+def _held(paths, i, s, threshold):
+    """Path i's step between samples s and s + 1 holds (`HELD`)."""
+    return abs(paths[i, s + 1, 2] - paths[i, s, 2]) <= threshold
 
 
 @njit(cache=True)
-def _held_ends(paths, i, count, h, u_range):
-    """ends[s]: the greatest s' >= s up to which path i's steps s -> s + 1, ..., s' - 1 -> s' all hold."""
-    ends = np.empty(count, dtype=np.int64)
-    threshold = HELD * u_range * h
-    for s in range(count - 1, -1, -1):
-        held = s < count - 1 and abs(paths[i, s + 1, 2] - paths[i, s, 2]) <= threshold
-        ends[s] = ends[s + 1] if held else s
-    return ends
+def _held_extent(paths, i, s, threshold, cache):
+    """(low, high): the held run of path i's steps around sample s (steps low -> low + 1, ...,
+    high - 1 -> high all hold, low and high as far as they go; low = high = s: none).
+
+    cache: [low, high] of the last run found, reused while s lies within it (a scan asks
+    about neighbouring samples), so that each step is looked at about once per scan.
+    """
+    if cache[0] <= s <= cache[1]:
+        return cache[0], cache[1]
+    low = s
+    while low > 0 and _held(paths, i, low - 1, threshold):
+        low -= 1
+    high = s
+    while high < paths.shape[1] - 1 and _held(paths, i, high, threshold):
+        high += 1
+    cache[0] = low
+    cache[1] = high
+    return low, high
 
 
 @njit(cache=True)
@@ -164,8 +169,8 @@ def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi,
     """How many switch samples below p (at most room) have no window within the u limits on
     backward path bi, where both paths hold (module docstring, "Held stretches"); 0: none known.
 
-    q_first..q_last: p's q run (`_q_run`) within [q_bottom, q_top]; held_b: `_held_ends` of the
-    backward path (its samples j and j + 1 are a real step apart).
+    q_first..q_last: p's q run (`_q_run`) within [q_bottom, q_top]; held_b: the backward path's
+    `_held_extent` cache (its samples j + 1 and j are a real step apart).
     """
     u_min, u_max = limits[0], limits[1]
     if q_last >= q_top:
@@ -179,7 +184,7 @@ def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi,
     j_high = n - p - q_low - 2
     if j_low < 0:
         return 0
-    room = min(room, held_b[j_low] - j_high)
+    room = min(room, _held_extent(bwd, bi, j_low, HELD * u_range * h, held_b)[1] - j_high)
     if room <= 0:
         return 0
     m = float(room)
@@ -254,13 +259,12 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
         cruise_b[bi] = _cruise_start(bwd, bi)
     p_top = min(n - 2, last_f)
     p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
-    held_b = np.empty((n_back, last_b + 1), dtype=np.int64)
-    if constant:
-        for bi in backward_set:
-            held_b[bi] = _held_ends(bwd, bi, last_b + 1, h, u_max - u_min)
+    threshold = HELD * (u_max - u_min) * h
+    held_b = np.full((n_back, 2), -1, dtype=np.int64)   # `_held_extent` caches
+    held_f = np.full(2, -1, dtype=np.int64)
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
-        held_f = _held_starts(fwd, fi, p_top + 1, h, u_max - u_min) if constant else np.empty(0, dtype=np.int64)
+        held_f[:] = -1
         step = -1
         skipped = False
         # a held stretch that gave no room is tried again only this many samples lower (doubling)
@@ -273,7 +277,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
             after_next = p != p_first and p != p_top and not skipped   # p + 1 was looked at just before
             skipped = False
             # held stretch below p within this part of the order (`_held_room`)
-            room = p - held_f[p] if constant and p <= retry_at else 0
+            held_low = _held_extent(fwd, fi, p, threshold, held_f)[0] if constant and p <= retry_at else p
+            room = p - held_low
             if step <= p_first:
                 room = min(room, p)
             else:
@@ -346,7 +351,7 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                 step += room
                 skipped = True
                 backoff = 1
-            elif constant and p <= retry_at and p > held_f[p]:
+            elif p > held_low:
                 retry_at = p - backoff
                 backoff *= 2
     return hi, lo
