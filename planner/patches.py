@@ -32,7 +32,12 @@ stay out by more than the drift and the run is not cut by q_top, which can grow
 below p) tells every window of the stretch, and the p where some window's a and
 b both fall within the limits (widened by what the held steps' rounding-sized u
 and the states' rounding can move them) are the only ones looked at; the
-others are stepped over. A skipped window is one `controls_within` refuses, so
+others are stepped over. Where p has no run at all because even the longest
+window, to the finish's sample (j = 0), leaves sign (a + b) short of the band
+(sign = 1 for u_sync < 0, -1 for u_sync > 0), the forward path alone need hold:
+sign (a + b) rises with q (`_q_run`), and at p - d the window to j = 0 has d
+more samples of u_sync, so every window there falls short by d |u_sync| less.
+A skipped window is one `controls_within` refuses, so
 the scan's result is the same, patch for patch (N and trajectories bit for bit
 the same on all 1900 bench cases of seeds 11, 3, 5, varying ones included).
 """
@@ -173,11 +178,21 @@ def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi,
     `_held_extent` cache (its samples j + 1 and j are a real step apart).
     """
     u_min, u_max = limits[0], limits[1]
-    if q_last >= q_top:
-        return 0   # the run may grow with the q allowed below p
     u_range = u_max - u_min
     tau_abs = max(abs(limits[2]), abs(limits[3])) + abs(c)
     speed = max(abs(limits[4]), abs(limits[5]))
+    sign = 1.0 if u_sync < 0 else -1.0
+    near = 2.0 * u_min if sign > 0 else -2.0 * u_max
+    far = 2.0 * u_max if sign > 0 else -2.0 * u_min
+    if q_first > q_last:
+        # no run: if even the longest window (to the finish's sample, j = 0) leaves sign (a + b)
+        # below the band, so does every window d samples lower until d |u_sync| closes the gap
+        short = near - sign * _sync_total(n, p, n - p - 2, x[2], u_sync, bwd, bi, h)
+        short -= 1e-9 * u_range + 1e-14 * tau_abs / h
+        if short > 0.0:
+            return min(room, int(math.ceil(short / (abs(u_sync) + HELD * u_range))) - 1)
+    if q_last >= q_top:
+        return 0   # the run may grow with the q allowed below p
     # the backward steps of every window (and of q_first - 1, q_last + 1) of the stretch must hold
     q_low = q_first - 1 if q_first > q_bottom else q_first
     j_low = n - p - (q_last + 1) - 2
@@ -191,9 +206,6 @@ def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi,
     # |u| of a held step, and what it and rounding move a, b and a + b over the stretch (a units)
     u_held = HELD * u_range + 1e-15 * tau_abs / h
     spread = 1e-14 * (m + 4.0) * (speed / (k * h * h) + tau_abs * (q_last + 3.0) / h) + 1e-9 * u_range
-    sign = 1.0 if u_sync < 0 else -1.0
-    near = 2.0 * u_min if sign > 0 else -2.0 * u_max
-    far = 2.0 * u_max if sign > 0 else -2.0 * u_min
     total_margin = 2.0 * u_held * m + spread
     if q_low < q_first and sign * _sync_total(n, p, q_low, x[2], u_sync, bwd, bi, h) >= near - total_margin:
         return 0
