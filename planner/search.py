@@ -57,9 +57,11 @@ also rules out the next gap / (W h) counts (a sample moves at most W h, W the
 larger velocity limit). Only a count that passes both is scanned.
 
 Why the cost is linear in the move where the bound is tight. One scan of n
-samples (`patches.best_patches`) looks at each switch sample p once, and at
-each p at a run of sync lengths q no longer than the torque range over u h,
-whatever n; the paths cost a step per sample. With symmetric u limits
+samples (`patches.best_patches`) looks at each switch sample p at most once
+(and steps over those where both paths hold u = 0 and no window can be within
+the u limits: `patches`, "Held stretches"), and at each p at a run of sync
+lengths q no longer than the torque range over u h, whatever n; the paths cost
+a step per sample. With symmetric u limits
 ruckig's bound lay 0 or 1 below N on 311 of 313 seeded cases (seed 11, random
 and moving-state; DESIGN.md, "A lower bound on the sample count"): one or two
 scans. Where the weaker of asymmetric jerk limits decides, ruckig (one
