@@ -272,16 +272,19 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
     p_top = min(n - 2, last_f)
     p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
     threshold = HELD * (u_max - u_min) * h
-    held_b = np.full((n_back, 2), -1, dtype=np.int64)   # `_held_extent` caches
-    held_f = np.full(2, -1, dtype=np.int64)
+    # `_held_extent` caches: one per backward path, then the forward path's
+    held_cache = np.full((n_back + 1, 2), -1, dtype=np.int64)
+    held_b = held_cache[:n_back]
+    held_f = held_cache[n_back]
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
         held_f[:] = -1
         step = -1
         skipped = False
-        # a held stretch that gave no room is tried again only this many samples lower (doubling)
+        # held stretches are tried from the 16th p on (a scan that stops sooner need not pay for them);
+        # one that gave no room is tried again only backoff samples lower (doubling)
         backoff = 1
-        retry_at = p_top
+        retry_at = p_first - 16
         while step < p_top:
             step += 1
             # p_first down to 0, then p_top down to p_first + 1
