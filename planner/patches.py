@@ -7,8 +7,43 @@ trajectory from the start that meets the finish's velocity and torque exactly;
 the position it ends at, its value, tells how far it ends from the finish.
 
 A patch record: [value, forward path, backward path, p, q, u_sync, a, b].
+
+Held stretches. Most switch samples p of a scan have no window within the u
+limits (on a seeded 1340-sample case, 2 of 8761 windows were), and where both
+paths hold u = 0 (at a torque limit or in a cruise) the windows' controls are
+linear in p, so the scan steps over such p without looking at them
+(`_held_room`). With constant dynamics, for a window (p, q), j = n - p - q - 2,
+let s = a + b = (tau_B[j] - tau_F[p]) / h - u_sync q and Phi = a (q + 1); from
+`sync.window_controls`,
+
+    Phi = omega_B[j] / (k h^2) - tau_B[j] / (2 h)
+          - omega_F[p] / (k h^2) - tau_F[p] (q + 3/2) / h - c (q + 2) / h - u_sync (q^2 + q) / 2.
+
+One step p -> p + 1 at the same q (j -> j - 1; each path's exact ZOH step, u_F
+of the forward path from p, u_B of the backward one from j to j - 1) gives
+
+    Phi(p + 1) = Phi(p) + s(p) + u_sync q - (q + 2) u_F,   s(p + 1) = s(p) + u_B - u_F.
+
+Where every step involved holds (u_F = u_B = 0, `HELD`), s stays and a moves by
+g = (s + u_sync q) / (q + 1) per sample, b = s - a by -g: d samples below p,
+a - d g and b + d g. So p's run of q (`_q_run`; a q outside it keeps a + b
+outside [2 u_min, 2 u_max] below p too, as long as the two q just outside it
+stay out by more than the drift and the run is not cut by q_top, which can grow
+below p) tells every window of the stretch, and the p where some window's a and
+b both fall within the limits (widened by what the held steps' rounding-sized u
+and the states' rounding can move them) are the only ones looked at; the
+others are stepped over. Where p has no run at all because even the longest
+window, to the finish's sample (j = 0), leaves sign (a + b) short of the band
+(sign = 1 for u_sync < 0, -1 for u_sync > 0), the forward path alone need hold:
+sign (a + b) rises with q (`_q_run`), and at p - d the window to j = 0 has d
+more samples of u_sync, so every window there falls short by d |u_sync| less.
+A skipped window is one `controls_within` refuses, so
+the scan's result is the same, patch for patch (N and trajectories bit for bit
+the same on all 1900 bench cases of seeds 11, 3, 5, varying ones included).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -102,6 +137,105 @@ def _cruise_start(paths, i):
     return start
 
 
+# A path step whose torque changes by less than this (of the u range, times h) holds u = 0 up to
+# rounding (a torque limit or a cruise): the scan skips held stretches (`_held_room`).
+HELD = 1e-12
+
+
+@njit(cache=True, inline="always")
+def _held(paths, i, s, threshold):
+    """Path i's step between samples s and s + 1 holds (`HELD`)."""
+    return abs(paths[i, s + 1, 2] - paths[i, s, 2]) <= threshold
+
+
+@njit(cache=True)
+def _held_extent(paths, i, s, threshold, cache):
+    """(low, high): the held run of path i's steps around sample s (steps low -> low + 1, ...,
+    high - 1 -> high all hold, low and high as far as they go; low = high = s: none).
+
+    cache: [low, high] of the last run found, reused while s lies within it (a scan asks
+    about neighbouring samples), so that each step is looked at about once per scan.
+    """
+    if cache[0] <= s <= cache[1]:
+        return cache[0], cache[1]
+    low = s
+    while low > 0 and _held(paths, i, low - 1, threshold):
+        low -= 1
+    high = s
+    while high < paths.shape[1] - 1 and _held(paths, i, high, threshold):
+        high += 1
+    cache[0] = low
+    cache[1] = high
+    return low, high
+
+
+@njit(cache=True)
+def _held_room(n, p, room, x, q_first, q_last, q_bottom, q_top, u_sync, bwd, bi, held_b, h, k, c, limits):
+    """How many switch samples below p (at most room) have no window within the u limits on
+    backward path bi, where both paths hold (module docstring, "Held stretches"); 0: none known.
+
+    q_first..q_last: p's q run (`_q_run`) within [q_bottom, q_top]; held_b: the backward path's
+    `_held_extent` cache (its samples j + 1 and j are a real step apart).
+    """
+    u_min, u_max = limits[0], limits[1]
+    u_range = u_max - u_min
+    tau_abs = max(abs(limits[2]), abs(limits[3])) + abs(c)
+    speed = max(abs(limits[4]), abs(limits[5]))
+    sign = 1.0 if u_sync < 0 else -1.0
+    near = 2.0 * u_min if sign > 0 else -2.0 * u_max
+    far = 2.0 * u_max if sign > 0 else -2.0 * u_min
+    if q_first > q_last:
+        # no run: if even the longest window (to the finish's sample, j = 0) leaves sign (a + b)
+        # below the band, so does every window d samples lower until d |u_sync| closes the gap
+        short = near - sign * _sync_total(n, p, n - p - 2, x[2], u_sync, bwd, bi, h)
+        short -= 1e-9 * u_range + 1e-14 * tau_abs / h
+        if short > 0.0:
+            return min(room, int(math.ceil(short / (abs(u_sync) + HELD * u_range))) - 1)
+    if q_last >= q_top:
+        return 0   # the run may grow with the q allowed below p
+    # the backward steps of every window (and of q_first - 1, q_last + 1) of the stretch must hold
+    q_low = q_first - 1 if q_first > q_bottom else q_first
+    j_low = n - p - (q_last + 1) - 2
+    j_high = n - p - q_low - 2
+    if j_low < 0:
+        return 0
+    room = min(room, _held_extent(bwd, bi, j_low, HELD * u_range * h, held_b)[1] - j_high)
+    if room <= 0:
+        return 0
+    m = float(room)
+    # |u| of a held step, and what it and rounding move a, b and a + b over the stretch (a units)
+    u_held = HELD * u_range + 1e-15 * tau_abs / h
+    spread = 1e-14 * (m + 4.0) * (speed / (k * h * h) + tau_abs * (q_last + 3.0) / h) + 1e-9 * u_range
+    total_margin = 2.0 * u_held * m + spread
+    if q_low < q_first and sign * _sync_total(n, p, q_low, x[2], u_sync, bwd, bi, h) >= near - total_margin:
+        return 0
+    if sign * _sync_total(n, p, q_last + 1, x[2], u_sync, bwd, bi, h) <= far + total_margin:
+        return 0
+    for q in range(q_first, q_last + 1):
+        j = n - p - q - 2
+        a, b = window_controls(x[1], x[2], q, u_sync, bwd[bi, j, 1], bwd[bi, j, 2], h, k, c)
+        # d samples below p: a - d g and b + d g, g = (a + b + u_sync q) / (q + 1)
+        g = (a + b + u_sync * q) / (q + 1.0)
+        margin = u_held * (m * m + (q + 3.0) * m) / (q + 1.0) + spread
+        low = u_min - 2.0 * u_held * m - margin
+        high = u_max + 2.0 * u_held * m + margin
+        d_low, d_high = 1.0, m
+        for value, slope in ((a, -g), (b, g)):
+            # value + d slope within [low, high]
+            if slope == 0.0:
+                if not low <= value <= high:
+                    d_high = 0.0
+            else:
+                d1, d2 = (low - value) / slope, (high - value) / slope
+                d_low = max(d_low, min(d1, d2))
+                d_high = min(d_high, max(d1, d2))
+        if d_low <= d_high:
+            room = min(room, int(math.ceil(d_low)) - 1)
+            if room <= 0:
+                return 0
+    return room
+
+
 @njit(cache=True)
 def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, limits,
                  theta0, dtheta, k_table, c_table, tol, mirrored):
@@ -137,14 +271,33 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
         cruise_b[bi] = _cruise_start(bwd, bi)
     p_top = min(n - 2, last_f)
     p_first = min(p_top, (n - 2) // 2 + 1) if mirrored else p_top
+    threshold = HELD * (u_max - u_min) * h
+    # `_held_extent` caches: one per backward path, then the forward path's
+    held_cache = np.full((n_back + 1, 2), -1, dtype=np.int64)
+    held_b = held_cache[:n_back]
+    held_f = held_cache[n_back]
     for fi in forward_set:
         cruise_f = _cruise_start(fwd, fi)
+        held_f[:] = -1
         step = -1
+        skipped = False
+        # held stretches are tried from the 16th p on (a scan that stops sooner need not pay for them);
+        # one that gave no room is tried again only backoff samples lower (doubling)
+        backoff = 1
+        retry_at = p_first - 16
         while step < p_top:
             step += 1
             # p_first down to 0, then p_top down to p_first + 1
             p = p_first - step if step <= p_first else p_top + p_first + 1 - step
-            after_next = p != p_first and p != p_top   # p + 1 was looked at just before
+            after_next = p != p_first and p != p_top and not skipped   # p + 1 was looked at just before
+            skipped = False
+            # held stretch below p within this part of the order (`_held_room`)
+            held_low = _held_extent(fwd, fi, p, threshold, held_f)[0] if constant and p <= retry_at else p
+            room = p - held_low
+            if step <= p_first:
+                room = min(room, p)
+            else:
+                room = min(room, p - p_first - 1)
             repeated = not mirrored   # every patch of this p repeats one of p + 1 (the skip below)
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
@@ -172,6 +325,9 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                                          runs[si, bi, 0], runs[si, bi, 1])
                     runs[si, bi, 0] = first
                     runs[si, bi, 1] = last
+                    if room > 0:
+                        room = _held_room(n, p, room, x, first, last, q_bottom, q_top, u_sync, bwd, bi, held_b[bi],
+                                          h, k, c, limits)
                     if (constant and after_next and cruise_f <= p and n - p - 3 - last >= cruise_b[bi]
                             and fwd[fi, p, 1] == bwd[bi, cruise_b[bi], 1] and fwd[fi, p, 2] == bwd[bi, cruise_b[bi], 2]):
                         # both paths cruise at one velocity over this whole run: its patches are those
@@ -206,6 +362,13 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
                 # so do those of every p down to cruise_f: the forward path's state, the q runs and
                 # the backward states they meet stay the same (j only grows into the cruise)
                 step += p - cruise_f
+            elif room > 0:
+                step += room
+                skipped = True
+                backoff = 1
+            elif p > held_low:
+                retry_at = p - backoff
+                backoff *= 2
     return hi, lo
 
 
