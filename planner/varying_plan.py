@@ -106,54 +106,87 @@ class VaryingAxis:
         self.search = None
         return planned()
 
-    def _at_count(self, n: int, attempts: int = ATTEMPTS, every_side: bool = True):
-        planned = self.limits
-        for attempt in range(attempts):
-            refine = attempt > 0
-            problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
-            if planned is self.limits:     # the limits as given (the refined retry too): the kept search
-                search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
-                                             problem)
-            else:
-                search = sized(new_search(n + MIN_LENGTH), n, problem)
-            status, rows, patch_index = rows_at_count(search, n, problem, at_rest(self.finish, problem),
-                                                      self.limits, self.tolerance, every_side, refine)
-            if status == LANDED:
-                return rows, patch_index
-            if status == BLOCKED:
-                return None
-            if refine:
-                planned = tightened(planned, violations(rows, self.limits, self.h))
-                if planned is None:
-                    return None
-        return None
+    def _at_count(self, n: int):
+        if self.search is None:
+            self.search = new_search(n + MIN_LENGTH)
+        found, rows, patch_index, self.search = count_plan(self.search, n, self.x0, self.finish, self.h, self.limits,
+                                                           *self.table, self.tolerance, ATTEMPTS, True)
+        return (rows, patch_index) if found else None
 
     def _least(self):
-        problem = problem_of(self.x0, self.finish, self.h, self.limits, *self.table)
-        found, u = trivial_controls(problem)
+        found, rows, patch_index, self.search = least_plan(self.x0, self.finish, self.h, self.limits, *self.table,
+                                                           self.tolerance)
+        return (rows, patch_index) if found else None
+
+
+@njit(cache=True)
+def least_plan(x0, finish, h, limits, theta0, dtheta, k_table, c_table, tolerance):
+    """(found, rows, patch index, search) of the least count that lands (module docstring, point 4), in one
+    compiled call; search: that of the limits as given, kept for other counts."""
+    problem = problem_of(x0, finish, h, limits, theta0, dtheta, k_table, c_table)
+    trivial, u = trivial_controls(problem)
+    if trivial:
+        return True, sampled(x0, u, h, theta0, dtheta, k_table, c_table), 0, new_search(MIN_LENGTH)
+    first, search = first_intersection(problem, at_rest(finish, problem), 0)
+    if first < 0:
+        return False, np.empty((7, 0)), -1, search
+    if first > 2:
+        found, rows, patch_index, search = count_plan(search, first - 1, x0, finish, h, limits, theta0, dtheta,
+                                                      k_table, c_table, tolerance, 1, False)
         if found:
-            return sampled(self.x0, u, self.h, *self.table), 0
-        first, self.search = first_intersection(problem, at_rest(self.finish, problem), 0)
-        if first < 0:
-            return None
-        if first > 2:
-            found = self._at_count(first - 1, attempts=1, every_side=False)
-            if found is not None:
-                return found
-        for n in range(first, first + EXTRA_SAMPLES + 1):
-            found = self._at_count(n)
-            if found is not None:
-                return found
-        return None
+            return True, rows, patch_index, search
+    for n in range(first, first + EXTRA_SAMPLES + 1):
+        found, rows, patch_index, search = count_plan(search, n, x0, finish, h, limits, theta0, dtheta, k_table,
+                                                      c_table, tolerance, ATTEMPTS, True)
+        if found:
+            return True, rows, patch_index, search
+    return False, np.empty((7, 0)), -1, search
 
 
-def tightened(limits: np.ndarray, violation: np.ndarray):
-    """limits [u_min, u_max, tau_min, tau_max, w_min, w_max] with each violated pair drawn in by twice its
-    relative violation [u, tau, omega], the others kept; None where one would fall below MIN_TIGHTENING."""
-    factor = 1.0 - 2.0 * np.repeat(violation, 2)
-    if factor.min() < MIN_TIGHTENING:
-        return None
-    return limits * factor
+@njit(cache=True)
+def count_plan(search, n, x0, finish, h, limits, theta0, dtheta, k_table, c_table, tolerance, attempts, every_side):
+    """(found, rows, patch index, search) of n samples within every limit, on the finish (module docstring,
+    points 1-3): up to attempts plans, the first plain, the rest refined, the limits drawn in after the
+    second. search: that of the limits as given (grown to n), kept; a drawn-in plan searches anew."""
+    planned = limits
+    given = True
+    rows = np.empty((7, 0))
+    patch_index = -1
+    for attempt in range(attempts):
+        refine = attempt > 0
+        problem = problem_of(x0, finish, h, planned, theta0, dtheta, k_table, c_table)
+        if given:
+            search = sized(search, n, problem)
+            current = search
+        else:
+            current = sized(new_search(n + MIN_LENGTH), n, problem)
+        # the refined retry of the limits as given knows the plain plan's rows (the first attempt's)
+        plain = rows if given else np.empty((7, 0))
+        status, rows, patch_index = _rows_at_count(current, n, problem, at_rest(finish, problem), limits, tolerance,
+                                                   every_side, refine, plain, patch_index)
+        if status == LANDED:
+            return True, rows, patch_index, search
+        if status == BLOCKED:
+            break
+        if refine:
+            ok, planned = tightened(planned, violations(rows, limits, h))
+            if not ok:
+                break
+            given = False
+    return False, rows, -1, search
+
+
+@njit(cache=True)
+def tightened(limits, violation):
+    """(ok, limits [u_min, u_max, tau_min, tau_max, w_min, w_max] with each violated pair drawn in by twice its
+    relative violation [u, tau, omega], the others kept); not ok where one would fall below MIN_TIGHTENING."""
+    drawn = np.empty(6)
+    for i in range(6):
+        factor = 1.0 - 2.0 * violation[i // 2]
+        if factor < MIN_TIGHTENING:
+            return False, limits
+        drawn[i] = limits[i] * factor
+    return True, drawn
 
 
 def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
@@ -189,11 +222,21 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side
     status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
     OUTSIDE: they do not; BLOCKED: no pair brackets the finish (every_side False: none of the finish's side).
     """
+    return _rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine, np.empty((7, 0)), -1)
+
+
+@njit(cache=True)
+def _rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine, plain, plain_index):
+    """`rows_at_count`; plain, plain_index: what the plain pair (refine False) of the same search and problem
+    gave, OUTSIDE (no rows: not planned). Where no refined pair brackets the finish, `nearest_pair` takes the
+    plain pair again, so its rows are returned without correcting it again."""
     x0, finish, h = problem.x0, problem.finish, problem.h
     theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
-    found, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side, refine)
+    found, refined, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side, refine)
     if not found:
         return BLOCKED, np.empty((7, 0)), -1
+    if refine and not refined and plain.shape[1] > 0:
+        return OUTSIDE, plain, plain_index
     u, patch_index = blend(above, below, u_above, u_below, finish[0])
     u = correct_end_within(x0, u, finish, h, problem.limits, theta0, dtheta, k_table, c_table)
     rows = sampled(x0, u, h, theta0, dtheta, k_table, c_table)
@@ -204,9 +247,10 @@ def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side
 
 @njit(cache=True)
 def nearest_pair(search, n, problem, rest_finish, every_side, refine):
-    """(found, u_above, u_below, row_above, row_below): the nearest candidates of n samples above and
+    """(found, refined, u_above, u_below, row_above, row_below): the nearest candidates of n samples above and
     below the finish (`lock_to_first.closest_pair`), the finish's side first, then (every_side) both sides.
-    refine: the nearest pair of those made exact by `refine_patch` where two bracket the finish."""
+    refine: the nearest pair of those made exact by `refine_patch` where two bracket the finish (refined True),
+    else the plain pair."""
     for both in (False, True):
         if both and not every_side:
             break
@@ -224,12 +268,12 @@ def nearest_pair(search, n, problem, rest_finish, every_side, refine):
                     count += 1
             hi, lo = closest_pair(exact[:count], problem.finish[0])
             if hi >= 0:
-                return True, exact_u[hi], exact_u[lo], exact[hi], exact[lo]
+                return True, True, exact_u[hi], exact_u[lo], exact[hi], exact[lo]
         if above >= 0:
-            return (True, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
+            return (True, False, held_controls(n, rows[above], search), held_controls(n, rows[below], search),
                     rows[above], rows[below])
     empty = np.empty(0)
-    return False, empty, empty, empty, empty
+    return False, False, empty, empty, empty, empty
 
 
 @njit(cache=True)
