@@ -160,9 +160,12 @@ def frame_step(theta, omega, tau, u, h, m, r, theta0, dtheta, k_table, c_table):
         su = m * r
         for _ in range(IMPLICIT_ITERATIONS):
             bt, bw, bq = rk4_step(m * nt, su * nw, m * nq, su * u, h, 1.0, theta0, dtheta, k_table, c_table)
-            nt += theta - m * bt
-            nw += omega - su * bw
-            nq += tau - m * bq
+            dt, dw, dq = theta - m * bt, omega - su * bw, tau - m * bq
+            if dt == 0.0 and dw == 0.0 and dq == 0.0:
+                break     # a fixed point: every further iteration would repeat this one (most steps, first time)
+            nt += dt
+            nw += dw
+            nq += dq
     return nt, nw, nq
 
 
