@@ -96,6 +96,12 @@ def frame_k_c(theta_f, m, theta0, dtheta, k_table, c_table):
 STEP_ERROR = 1e-7
 # The most substeps one step takes: bounds a step's cost on a table steeper than any axis.
 MAX_SUBSTEPS = 64
+# How near the largest admissible u a varying path's policy gets (relative to the u range). On the
+# velocity limit a varying path cannot cruise in closed form and its u there is near 0, where
+# bisecting the bracket of the closed-form root (4e-16 of the range wide) to the last float took
+# ~45 braking predictions per step, most of a backward path's time; to 1e-18 of the range it takes
+# ~9, and tau moves by less than its own rounding.
+VARYING_RESOLUTION = 1e-18
 
 
 @njit(cache=True, inline="always")
@@ -211,13 +217,15 @@ def velocity_peak(omega, tau, u, h, k, c, u_brake, tau_lo, landing):
 
 
 @njit(cache=True, inline="always")
-def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landing):
+def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landing, resolution=0.0):
     """The largest u that keeps every limit, now and in the braking it commits to.
 
     Thesis 2.6: u_pmax is u_max until the torque or the velocity limit needs
     otherwise. The torque limit is met exactly at the sample (u = (tau_hi - tau)/h);
     the velocity limit by the largest u whose braking (`velocity_peak`) still
-    peaks at or below w_hi; the peak grows monotonically with u.
+    peaks at or below w_hi; the peak grows monotonically with u. resolution
+    (Nm/s): how far below that largest u the answer may lie (0: to the last
+    float; see VARYING_RESOLUTION); it never lies above it.
     """
     top = min(u_hi, (tau_hi - tau) * (1.0 / h))
     bottom = max(u_lo, (tau_lo - tau) * (1.0 / h))
@@ -229,7 +237,7 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
         return bottom
     u = _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing)
     if u != u:
-        return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, bottom, top)
+        return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, bottom, top, resolution)
     # the closed-form root is off by rounding, if at all: bracket it within a few ulps, then bisect there
     u = min(max(u, bottom), top)
     step = 4e-16 * max(abs(u_lo), u_hi)
@@ -249,13 +257,16 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
         while lo > bottom and velocity_peak(omega, tau, lo, h, k, c, u_lo, tau_lo, landing) > w_hi:
             hi, step = lo, 4.0 * step
             lo = max(u - step, bottom)
-    return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi)
+    return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi, resolution)
 
 
 @njit(cache=True)
-def _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi):
-    """Bisection for the largest u in [lo, hi] whose braking peaks at or below w_hi (peak(lo) <= w_hi)."""
+def _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, lo, hi, resolution):
+    """Bisection for the largest u in [lo, hi] whose braking peaks at or below w_hi (peak(lo) <= w_hi),
+    until the bracket is no wider than resolution."""
     for _ in range(80):
+        if hi - lo <= resolution:
+            break
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
             break
@@ -330,6 +341,7 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
     states[0, 1] = x0[1]
     states[0, 2] = x0[2]
     constant = k_table.shape[0] == 1
+    resolution = 0.0 if constant else VARYING_RESOLUTION * max(-u_lo, u_hi)
     for i in range(n):
         # a varying step (`rk4_step`) weighs the parameters along it, most at its middle: the
         # policy holds those there (a backward step holding the ones at its start chatters in cruise)
@@ -353,7 +365,7 @@ def push_path(x0, n, m, r, h, limits, theta0, dtheta, k_table, c_table, landing)
             controls[i] = su * u
             _cruise(states, controls, i + 1, theta, omega, tau, h, k, c, m, su)
             break
-        u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing)
+        u = push_up_control(omega, tau, h, k, c, u_lo, u_hi, t_lo, t_hi, w_hi, landing, resolution)
         accelerating = tau + c > 0.0
         if constant:
             # the same step as frame_step's for constant dynamics; calling that here, where its RK4
