@@ -112,7 +112,7 @@ class VaryingAxis:
             refine = attempt > 0
             problem = problem_of(self.x0, self.finish, self.h, planned, *self.table)
             if planned is self.limits:     # the limits as given (the refined retry too): the kept search
-                search = self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n,
+                search = self.search = sized(new_search(n + 1) if self.search is None else self.search, n,
                                              problem)
             else:
                 search = sized(new_search(n + MIN_LENGTH), n, problem)
