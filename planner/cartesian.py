@@ -47,7 +47,8 @@ from planner.model import AxisModel, Limits, State, validate_limits
 from planner.steps import zoh_step
 from planner.fixed_count import AxisCounts
 from planner.synchronised import AxisMove, SynchronisedMove, samples_alone, synchronise, time_synchronised
-from planner.trajectory import Trajectory, check_limits
+from planner.trajectory import Trajectory
+from planner.varying_plan import violations
 
 # Fractions of the joint-space line at which the robot's I_i and tau_ext,i are evaluated.
 LINE_POINTS = 17
@@ -368,12 +369,11 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     parameters: (q, k, c) of `onto_true_model` at the move's samples."""
     h = move.trajectories[0].h
     q, k, c = parameters
-    ends, end_errors, violations = [], [], []
-    for i, (t, a) in enumerate(zip(move.trajectories, axes)):
-        x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])
-        ends.append(x[-1, 0])
-        end_errors.append(float(np.max(np.abs(x[-1] - a.finish.as_array()))))
-        violations.append(check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
+    x0, finish = np.array([a.start.as_array() for a in axes]), np.array([a.finish.as_array() for a in axes])
+    ends, worst = _true_checks(x0, np.array([t.u[:-1] for t in move.trajectories]), h, k, c,
+                               np.array([a.limits.as_array() for a in axes]))
+    end_errors = np.max(np.abs(ends - finish), axis=1)
+    violations = worst.tolist()
     plate = rb.fk(robot, q)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
     if outside.size:
@@ -384,14 +384,34 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
         raise rb.NearSingularity(plate[near[0]], float(distance[near[0]]), robot.workspace.min_singularity_distance,
                                  f"the path at t = {near[0] * h:.4f} s:")
     target = np.asarray(poses[1].xyz, dtype=float)
-    plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
+    plate_error = float(np.linalg.norm(rb.fk(robot, ends[:3, 0].copy()) - target))
     return CartesianMove(
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
-        true_end_error_rad=max(end_errors), true_limit_violation=max(violations),
+        true_end_error_rad=float(end_errors.max()), true_limit_violation=max(violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
         plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
         tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits),
         limit_violations=violations)
+
+
+@njit(cache=True)
+def _true_checks(x0, u, h, k, c, limits):
+    """(end states (axes, 3), largest relative limit violation of each axis (axes,)) of every axis driven by
+    u (axes, N) with k, c (N + 1, axes) held per sample; limits (axes, 6) as `Limits.as_array`.
+
+    The violations are `trajectory.check_limits`' (`varying_plan.violations`, the same per-sample terms and
+    vertices: the largest of a term monotone in the value is the term of the largest value), compiled."""
+    axes, n = u.shape
+    ends = np.empty((axes, 3))
+    worst = np.empty(axes)
+    rows = np.zeros((7, n + 1))
+    for i in range(axes):
+        x = simulate_with(x0[i], u[i], h, k[:, i], c[:, i])
+        ends[i] = x[n]
+        rows[1], rows[2], rows[3] = x[:, 0], x[:, 1], x[:, 2]
+        rows[4, :n], rows[5], rows[6] = u[i], k[:, i], c[:, i]
+        worst[i] = violations(rows, limits[i], h).max()
+    return ends, worst
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

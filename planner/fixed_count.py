@@ -69,7 +69,7 @@ from planner.plan import FINISH_TOLERANCE, ends_on, plan, require_sample_bound, 
 from planner.search import MIN_LENGTH, at_rest, new_search, problem_of, sized
 from planner.steps import sampled
 from planner.trajectory import Trajectory
-from planner.varying_plan import VaryingAxis
+from planner.varying_plan import LIMIT_TOLERANCE, VaryingAxis, violations
 
 
 class AxisCounts:
@@ -121,7 +121,9 @@ class AxisCounts:
         if rows is None:
             return None
         trajectory = trajectory_from_rows(rows, 0, self.model.h)
-        feasible = ends_on(trajectory, self.finish, self.limits) and trajectory.check(self.limits).feasible()
+        # trajectory.check's violations, compiled (`varying_plan.violations`)
+        feasible = (ends_on(trajectory, self.finish, self.limits)
+                    and violations(rows, self.limits.as_array(), self.model.h).max() <= LIMIT_TOLERANCE)
         return trajectory if feasible else None
 
     def _constant_rows(self, n: int):

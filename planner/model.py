@@ -103,6 +103,11 @@ class AxisModel:
         """
         inertia = self.inertia(theta) if callable(self.inertia) else self.inertia
         tau_ext = self.tau_ext(theta) if callable(self.tau_ext) else self.tau_ext
+        low, high = NUMERIC_RANGE
+        # the same tests as below, in plain comparisons (it runs on every evaluation); the message only to raise
+        if (isinstance(inertia, float) and isinstance(tau_ext, float) and isinstance(self.gear, float)
+                and low <= inertia <= high and low <= self.gear <= high and math.isfinite(tau_ext)):
+            return float(self.gear) / float(inertia), float(tau_ext)
         where = f" at theta = {theta:.6g} rad" if self.varying else ""
         inertia = require_in_range("inertia", inertia, "kg m^2", positive=True, where=where)
         tau_ext = require_finite("tau_ext", tau_ext)   # bounded by the torque limits (Eq. 2.34)
@@ -186,6 +191,10 @@ def validate_dynamics(model: AxisModel, limits: Limits, theta_low: float, theta_
         # one call of each function on every probe; a probe that breaks a rule is then named by k_and_c
         inertia, tau_ext = _on_grid(model.inertia, probes), _on_grid(model.tau_ext, probes)
         low, high = NUMERIC_RANGE
+        # the rules below on the extremes (a NaN makes each comparison false, an infinity is outside them)
+        if (low <= inertia.min() and inertia.max() <= high and limits.tau_min < -tau_ext.max()
+                and -tau_ext.min() < limits.tau_max):
+            return
         broken = ~(np.isfinite(inertia) & (inertia >= low) & (inertia <= high) & np.isfinite(tau_ext)
                    & (limits.tau_min < -tau_ext) & (-tau_ext < limits.tau_max))
         probes = probes[broken][:1].tolist()
