@@ -226,9 +226,17 @@ class TabledAxisModel(AxisModel):
     dtheta: float = 1.0
     k_table: np.ndarray = field(default_factory=lambda: np.ones(1))
     c_table: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    known: dict = field(default_factory=dict, compare=False, repr=False)   # theta: (k, c) asked before
 
     def dynamics_table(self, theta_low: float, theta_high: float):
         return self.theta0, self.dtheta, self.k_table, self.c_table
+
+    def k_and_c(self, theta: float) -> tuple[float, float]:
+        """`AxisModel.k_and_c`, kept per theta: the validation, the move's range and the count bound ask it at
+        the move's ends, about six times per axis (a function of theta: the same floats each time)."""
+        if theta not in self.known:
+            self.known[theta] = super().k_and_c(theta)
+        return self.known[theta]
 
 
 def _model_along(theta: np.ndarray, inertia: np.ndarray, k: np.ndarray, tau_ext: np.ndarray, gear: float,
@@ -389,8 +397,8 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
         true_end_error_rad=float(end_errors.max()), true_limit_violation=max(violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
-        plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
-        tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits),
+        plan_time_s=plan_time, k_ranges=list(zip(k.min(axis=0).tolist(), k.max(axis=0).tolist())),
+        tau_ext_ranges=list(zip(c.min(axis=0).tolist(), c.max(axis=0).tolist())), limits=list(limits),
         limit_violations=violations)
 
 
