@@ -61,6 +61,7 @@ tests/test_planner_fixed_count.py.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from planner.errors import SampleCountBlocked
 from planner.lock_to_first import blend, candidates, closest_pair, held_controls
@@ -134,13 +135,21 @@ class AxisCounts:
         if rest_finish and at_rest(x0, problem) and x0[0] == finish[0]:
             return sampled(x0, np.zeros(n), h, *table)    # nothing to move: hold
         self.search = sized(new_search(n + MIN_LENGTH) if self.search is None else self.search, n, problem)
-        rows = candidates(self.search, n, problem, rest_finish, True)
-        above, below = closest_pair(rows, finish[0])
-        if above < 0:
-            return None
-        u, _ = blend(rows[above], rows[below], held_controls(n, rows[above], self.search),
-                     held_controls(n, rows[below], self.search), finish[0])
-        return sampled(x0, u, h, *table)
+        found, rows = _interpolated_rows(self.search, n, problem, rest_finish)
+        return rows if found else None
+
+
+@njit(cache=True)
+def _interpolated_rows(search, n, problem, rest_finish):
+    """(found, rows (7, n + 1) of `steps.sampled`): the closest pair of n samples on either side of the finish
+    interpolated onto it (module docstring, points 2-3); found False where no pair brackets it (point 4)."""
+    rows = candidates(search, n, problem, rest_finish, True)
+    above, below = closest_pair(rows, problem.finish[0])
+    if above < 0:
+        return False, np.empty((7, 0))
+    u, _ = blend(rows[above], rows[below], held_controls(n, rows[above], search), held_controls(n, rows[below], search),
+                 problem.finish[0])
+    return True, sampled(problem.x0, u, problem.h, problem.theta0, problem.dtheta, problem.k_table, problem.c_table)
 
 
 def plan_for_samples(start: State, finish: State, limits: Limits, model: AxisModel, samples: int) -> Trajectory:
