@@ -141,9 +141,19 @@ class CartesianMove:
         }
 
 
-def joints_of(robot: rb.Robot, pose: Pose) -> np.ndarray:
-    """The four joint angles (rad) of a pose; UnreachablePoint / NearSingularity from the robot."""
-    return rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
+def joints_of(robot: rb.Robot, poses: list[Pose]) -> np.ndarray:
+    """The four joint angles (rad) of each pose (len(poses), 4), in one call of the robot's IK; its
+    UnreachablePoint / NearSingularity for the first pose that has one.
+
+    The robot checks every point before any tool angle, so where some pose fails they are asked one by one,
+    for the error of the first."""
+    try:
+        return rb.ik(robot, np.array([pose.xyz for pose in poses], dtype=float),
+                     phi=np.array([pose.phi for pose in poses], dtype=float))
+    except rb.RobotError:
+        for pose in poses:
+            rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
+        raise
 
 
 def joint_rates(robot: rb.Robot, pose: Pose) -> np.ndarray:
@@ -165,7 +175,7 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     for lim in limits:
         validate_limits(lim)    # as given, before any margin draws them in
     began = time.perf_counter()
-    q0, qf = joints_of(robot, start), joints_of(robot, finish)
+    q0, qf = joints_of(robot, [start, finish])
     rates = [joint_rates(robot, pose) for pose in (start, finish)]
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     line = q0 + np.outer(s_grid, qf - q0)
