@@ -293,8 +293,7 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
     The rounds run in one compiled call (`_true_model_rounds`); each evaluates the robot at the joints the
     last one visited.
     """
-    x0 = np.array([a.start.as_array() for a in axes])
-    finish = np.array([a.finish.as_array() for a in axes])
+    x0, finish = _ends(axes)
     u = np.array([t.u[:-1] for t in move.trajectories])
     theta = np.column_stack([t.theta for t in move.trajectories])
     corrected, states, k_used, c_used, k, c = _true_model_rounds(
@@ -304,8 +303,14 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
         trajectories = [Trajectory(t=t.t, theta=states[i, :, 0], omega=states[i, :, 1], tau=states[i, :, 2],
                                    u=np.append(u[i], 0.0), h=h, patch_index=t.patch_index, k=k_used[:, i],
                                    c=c_used[:, i]) for i, t in enumerate(move.trajectories)]
-    return (replace(move, trajectories=trajectories),
-            (np.column_stack([t.theta for t in trajectories]), k, c))
+    # theta: the joints the last round simulated (the rounds write them in), else the planned ones
+    return replace(move, trajectories=trajectories), (theta, k, c)
+
+
+def _ends(axes: list[AxisMove]) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, finishes) (axes, 3) of the axes' states, [theta, omega, tau] each (`State.as_array`)."""
+    return (np.array([(a.start.theta, a.start.omega, a.start.tau) for a in axes], dtype=float),
+            np.array([(a.finish.theta, a.finish.omega, a.finish.tau) for a in axes], dtype=float))
 
 
 @njit(cache=True)
@@ -387,7 +392,7 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     parameters: (q, k, c) of `onto_true_model` at the move's samples."""
     h = move.trajectories[0].h
     q, k, c = parameters
-    x0, finish = np.array([a.start.as_array() for a in axes]), np.array([a.finish.as_array() for a in axes])
+    x0, finish = _ends(axes)
     ends, worst = _true_checks(x0, np.array([t.u[:-1] for t in move.trajectories]), h, k, c,
                                np.array([a.limits.as_array() for a in axes]))
     end_errors = np.max(np.abs(ends - finish), axis=1)
