@@ -50,11 +50,25 @@ robot's mass matrix filled scratch arrays); Python and small compiled calls
 1.3 ms (each axis' model validated per margin, k_and_c, the count bounds,
 IK, the trajectories). About one move in six is planned a second time with
 one axis' limits drawn in further (the others' plans kept). 4 ms is asked.
+Since, interleaved in one process against those functions on seeds 11 and
+3 (200 moves each; N, controls, plate and checks bit for bit), x0.88 on the
+whole move (process time median 6.76 -> 5.96 ms and 7.81 -> 6.90 ms at load
+2-3, ruckig 0.022 ms): a fixed count's search sized at N + 1 samples, not
+N + 16 (unused on its eight paths; about 0.45 ms of compiled time), k_and_c
+and the probe check of validation in plain comparisons, the ends' k_and_c
+kept per tabled model, one IK call for both ends, the true-model checks and
+a constant axis' count in one compiled call each. What stays of the Python,
+about 0.8 ms of the plan at load 1-2 (time outside compiled calls, the
+robot's wrappers included): the four axes' validation 0.3 ms (move range, 257
+probes of I and tau_ext, both ends' recoverability: per margin too, since
+a margin draws the torque limits in and tau_ext must keep within them), the
+four count bounds 0.1 ms (a ruckig call each), the varying axes' Python
+between their compiled calls 0.3 ms, IK 0.1 ms.
 Ways down, with what each would save: cheaper push-path steps of a varying
 axis (0.5 us a step; the paths are about 1.3 ms of a move); the searched
 axis' refined retry avoided (0.7 ms on the 31 % of moves where it runs, none
 on the median); one compiled call per move instead of the Python around it
-(-1.3 ms); a correction whose Jacobian holds the joints' coupling, two robot
+(-0.8 ms); a correction whose Jacobian holds the joints' coupling, two robot
 evaluations instead of five (-0.25 ms, only with analytic derivatives:
 finite differences cost four evaluations, and each axis' own table slope
 alone converged slower, seven rounds against five, since the coupling
