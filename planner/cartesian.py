@@ -396,7 +396,7 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     ends, worst = _true_checks(x0, np.array([t.u[:-1] for t in move.trajectories]), h, k, c,
                                np.array([a.limits.as_array() for a in axes]))
     end_errors = np.max(np.abs(ends - finish), axis=1)
-    violations = worst.tolist()
+    axis_violations = worst.tolist()
     plate = rb.fk(robot, q)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
     if outside.size:
@@ -410,11 +410,11 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     plate_error = float(np.linalg.norm(rb.fk(robot, ends[:3, 0].copy()) - target))
     return CartesianMove(
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
-        true_end_error_rad=float(end_errors.max()), true_limit_violation=max(violations),
+        true_end_error_rad=float(end_errors.max()), true_limit_violation=max(axis_violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
         plan_time_s=plan_time, k_ranges=list(zip(k.min(axis=0).tolist(), k.max(axis=0).tolist())),
         tau_ext_ranges=list(zip(c.min(axis=0).tolist(), c.max(axis=0).tolist())), limits=list(limits),
-        limit_violations=violations)
+        limit_violations=axis_violations)
 
 
 @njit(cache=True)
