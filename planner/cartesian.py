@@ -47,7 +47,8 @@ from planner.model import AxisModel, Limits, State, validate_limits
 from planner.steps import zoh_step
 from planner.fixed_count import AxisCounts
 from planner.synchronised import AxisMove, SynchronisedMove, samples_alone, synchronise, time_synchronised
-from planner.trajectory import Trajectory, check_limits
+from planner.trajectory import Trajectory
+from planner.varying_plan import violations
 
 # Fractions of the joint-space line at which the robot's I_i and tau_ext,i are evaluated.
 LINE_POINTS = 17
@@ -140,9 +141,19 @@ class CartesianMove:
         }
 
 
-def joints_of(robot: rb.Robot, pose: Pose) -> np.ndarray:
-    """The four joint angles (rad) of a pose; UnreachablePoint / NearSingularity from the robot."""
-    return rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
+def joints_of(robot: rb.Robot, poses: list[Pose]) -> np.ndarray:
+    """The four joint angles (rad) of each pose (len(poses), 4), in one call of the robot's IK; its
+    UnreachablePoint / NearSingularity for the first pose that has one.
+
+    The robot checks every point before any tool angle, so where some pose fails they are asked one by one,
+    for the error of the first."""
+    try:
+        return rb.ik(robot, np.array([pose.xyz for pose in poses], dtype=float),
+                     phi=np.array([pose.phi for pose in poses], dtype=float))
+    except rb.RobotError:
+        for pose in poses:
+            rb.ik(robot, np.asarray(pose.xyz, dtype=float), phi=pose.phi)
+        raise
 
 
 def joint_rates(robot: rb.Robot, pose: Pose) -> np.ndarray:
@@ -164,7 +175,7 @@ def plan_cartesian(robot: rb.Robot, start: Pose, finish: Pose, limits: list[Limi
     for lim in limits:
         validate_limits(lim)    # as given, before any margin draws them in
     began = time.perf_counter()
-    q0, qf = joints_of(robot, start), joints_of(robot, finish)
+    q0, qf = joints_of(robot, [start, finish])
     rates = [joint_rates(robot, pose) for pose in (start, finish)]
     s_grid = np.linspace(0.0, 1.0, LINE_POINTS)
     line = q0 + np.outer(s_grid, qf - q0)
@@ -225,9 +236,17 @@ class TabledAxisModel(AxisModel):
     dtheta: float = 1.0
     k_table: np.ndarray = field(default_factory=lambda: np.ones(1))
     c_table: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    known: dict = field(default_factory=dict, compare=False, repr=False)   # theta: (k, c) asked before
 
     def dynamics_table(self, theta_low: float, theta_high: float):
         return self.theta0, self.dtheta, self.k_table, self.c_table
+
+    def k_and_c(self, theta: float) -> tuple[float, float]:
+        """`AxisModel.k_and_c`, kept per theta: the validation, the move's range and the count bound ask it at
+        the move's ends, about six times per axis (a function of theta: the same floats each time)."""
+        if theta not in self.known:
+            self.known[theta] = super().k_and_c(theta)
+        return self.known[theta]
 
 
 def _model_along(theta: np.ndarray, inertia: np.ndarray, k: np.ndarray, tau_ext: np.ndarray, gear: float,
@@ -274,8 +293,7 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
     The rounds run in one compiled call (`_true_model_rounds`); each evaluates the robot at the joints the
     last one visited.
     """
-    x0 = np.array([a.start.as_array() for a in axes])
-    finish = np.array([a.finish.as_array() for a in axes])
+    x0, finish = _ends(axes)
     u = np.array([t.u[:-1] for t in move.trajectories])
     theta = np.column_stack([t.theta for t in move.trajectories])
     corrected, states, k_used, c_used, k, c = _true_model_rounds(
@@ -285,8 +303,14 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
         trajectories = [Trajectory(t=t.t, theta=states[i, :, 0], omega=states[i, :, 1], tau=states[i, :, 2],
                                    u=np.append(u[i], 0.0), h=h, patch_index=t.patch_index, k=k_used[:, i],
                                    c=c_used[:, i]) for i, t in enumerate(move.trajectories)]
-    return (replace(move, trajectories=trajectories),
-            (np.column_stack([t.theta for t in trajectories]), k, c))
+    # theta: the joints the last round simulated (the rounds write them in), else the planned ones
+    return replace(move, trajectories=trajectories), (theta, k, c)
+
+
+def _ends(axes: list[AxisMove]) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, finishes) (axes, 3) of the axes' states, [theta, omega, tau] each (`State.as_array`)."""
+    return (np.array([(a.start.theta, a.start.omega, a.start.tau) for a in axes], dtype=float),
+            np.array([(a.finish.theta, a.finish.omega, a.finish.tau) for a in axes], dtype=float))
 
 
 @njit(cache=True)
@@ -368,12 +392,11 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
     parameters: (q, k, c) of `onto_true_model` at the move's samples."""
     h = move.trajectories[0].h
     q, k, c = parameters
-    ends, end_errors, violations = [], [], []
-    for i, (t, a) in enumerate(zip(move.trajectories, axes)):
-        x = simulate_with(a.start.as_array(), t.u[:-1], h, k[:, i], c[:, i])
-        ends.append(x[-1, 0])
-        end_errors.append(float(np.max(np.abs(x[-1] - a.finish.as_array()))))
-        violations.append(check_limits(x[:, 1], x[:, 2], t.u[:-1], k[:-1, i], c[:-1, i], h, a.limits).worst)
+    x0, finish = _ends(axes)
+    ends, worst = _true_checks(x0, np.array([t.u[:-1] for t in move.trajectories]), h, k, c,
+                               np.array([a.limits.as_array() for a in axes]))
+    end_errors = np.max(np.abs(ends - finish), axis=1)
+    axis_violations = worst.tolist()
     plate = rb.fk(robot, q)
     outside = np.flatnonzero(~robot.workspace.contains(plate))
     if outside.size:
@@ -384,14 +407,34 @@ def checked(robot, move: SynchronisedMove, parameters, axes, poses, limits, plan
         raise rb.NearSingularity(plate[near[0]], float(distance[near[0]]), robot.workspace.min_singularity_distance,
                                  f"the path at t = {near[0] * h:.4f} s:")
     target = np.asarray(poses[1].xyz, dtype=float)
-    plate_error = float(np.linalg.norm(rb.fk(robot, np.array(ends[:3])) - target))
+    plate_error = float(np.linalg.norm(rb.fk(robot, ends[:3, 0].copy()) - target))
     return CartesianMove(
         move=move, poses=poses, plate_m=plate, plate_error_m=plate_error,
-        true_end_error_rad=max(end_errors), true_limit_violation=max(violations),
+        true_end_error_rad=float(end_errors.max()), true_limit_violation=max(axis_violations),
         path_deviation_mm=1e3 * segment_distance(plate, np.asarray(poses[0].xyz, float), target).max(),
-        plan_time_s=plan_time, k_ranges=[(float(k[:, i].min()), float(k[:, i].max())) for i in range(4)],
-        tau_ext_ranges=[(float(c[:, i].min()), float(c[:, i].max())) for i in range(4)], limits=list(limits),
-        limit_violations=violations)
+        plan_time_s=plan_time, k_ranges=list(zip(k.min(axis=0).tolist(), k.max(axis=0).tolist())),
+        tau_ext_ranges=list(zip(c.min(axis=0).tolist(), c.max(axis=0).tolist())), limits=list(limits),
+        limit_violations=axis_violations)
+
+
+@njit(cache=True)
+def _true_checks(x0, u, h, k, c, limits):
+    """(end states (axes, 3), largest relative limit violation of each axis (axes,)) of every axis driven by
+    u (axes, N) with k, c (N + 1, axes) held per sample; limits (axes, 6) as `Limits.as_array`.
+
+    The violations are `trajectory.check_limits`' (`varying_plan.violations`, the same per-sample terms and
+    vertices: the largest of a term monotone in the value is the term of the largest value), compiled."""
+    axes, n = u.shape
+    ends = np.empty((axes, 3))
+    worst = np.empty(axes)
+    rows = np.zeros((7, n + 1))
+    for i in range(axes):
+        x = simulate_with(x0[i], u[i], h, k[:, i], c[:, i])
+        ends[i] = x[n]
+        rows[1], rows[2], rows[3] = x[:, 0], x[:, 1], x[:, 2]
+        rows[4, :n], rows[5], rows[6] = u[i], k[:, i], c[:, i]
+        worst[i] = violations(rows, limits[i], h).max()
+    return ends, worst
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -110,7 +110,7 @@ class VaryingAxis:
 
     def _at_count(self, n: int):
         if self.search is None:
-            self.search = new_search(n + MIN_LENGTH)
+            self.search = new_search(n + 1)   # an exact count needs no spare samples; a later count regrows
         found, rows, patch_index, self.search = count_plan(self.search, n, self.x0, self.finish, self.h, self.limits,
                                                            *self.table, self.tolerance, ATTEMPTS, True)
         return (rows, patch_index) if found else None
