@@ -227,21 +227,18 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     u = _peak_root(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing)
     if u != u:
         return _largest_within(omega, tau, h, k, c, u_lo, tau_lo, w_hi, landing, bottom, top)
-    # the closed-form root is off by rounding, if at all: bracket it within a few ulps, then bisect there
+    # The closed-form root is off by rounding only, mostly 2^5 to 2^9 ulps (s1 = s0 + u h rounds
+    # to the ulp of s0): bracket the answer from it with steps growing 4x from ~2^4 ulps, then
+    # bisect there. Where the peak in floats grows with u, as it does in real numbers, the
+    # answer is the largest u in [bottom, top] that keeps w_hi, whatever the bracket.
     u = min(max(u, bottom), top)
-    step = 4e-16 * max(abs(u_lo), u_hi)
+    step = 6.4e-15 * max(abs(u_lo), u_hi)
     if velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
-        above = np.nextafter(u, np.inf)
-        if above > top or velocity_peak(omega, tau, above, h, k, c, u_lo, tau_lo, landing) > w_hi:
-            return u
         lo, hi = u, min(u + step, top)
         while hi < top and velocity_peak(omega, tau, hi, h, k, c, u_lo, tau_lo, landing) <= w_hi:
             lo, step = hi, 4.0 * step
             hi = min(u + step, top)
     else:
-        below = np.nextafter(u, -np.inf)
-        if below >= bottom and velocity_peak(omega, tau, below, h, k, c, u_lo, tau_lo, landing) <= w_hi:
-            return below
         lo, hi = max(u - step, bottom), u
         while lo > bottom and velocity_peak(omega, tau, lo, h, k, c, u_lo, tau_lo, landing) > w_hi:
             hi, step = lo, 4.0 * step
