@@ -158,11 +158,14 @@ def require_in_range(field: str, value, unit: str, positive: bool = False, where
     return number
 
 
+_LIMIT_UNITS = (("u_max", "Nm/s"), ("u_min", "Nm/s"), ("tau_max", "Nm"), ("tau_min", "Nm"),
+                ("w_max", "rad/s"), ("w_min", "rad/s"))
+
+
 def validate_limits(limits: Limits) -> None:
     """Thesis Eq. 2.34 for the signs; tau_ext is checked along the move by `validate_dynamics`."""
-    units = {"u": "Nm/s", "tau": "Nm", "w": "rad/s"}
-    for name in ("u_max", "u_min", "tau_max", "tau_min", "w_max", "w_min"):
-        require_in_range(name, getattr(limits, name), units[name.split("_")[0]])
+    for name, unit in _LIMIT_UNITS:
+        require_in_range(name, getattr(limits, name), unit)
     if not limits.u_max > 0:
         raise PlannerInputError("u_max", limits.u_max, "must be > 0 Nm/s (thesis Eq. 2.34)")
     if not limits.u_min < 0:

@@ -63,10 +63,9 @@ def validated_table(start: State, finish: State, limits: Limits, model: AxisMode
 
 def ends_on(trajectory: Trajectory, finish: State, limits: Limits) -> bool:
     """The last sample equals the finish in theta, omega and tau, up to FINISH_TOLERANCE."""
-    scales = (max(1.0, abs(finish.theta)), limits.w_max - limits.w_min, limits.tau_max - limits.tau_min)
-    return all(abs(value - target) <= FINISH_TOLERANCE * scale for value, target, scale in
-               zip((trajectory.theta[-1], trajectory.omega[-1], trajectory.tau[-1]),
-                   (finish.theta, finish.omega, finish.tau), scales))
+    return (abs(float(trajectory.theta[-1]) - finish.theta) <= FINISH_TOLERANCE * max(1.0, abs(finish.theta))
+            and abs(float(trajectory.omega[-1]) - finish.omega) <= FINISH_TOLERANCE * (limits.w_max - limits.w_min)
+            and abs(float(trajectory.tau[-1]) - finish.tau) <= FINISH_TOLERANCE * (limits.tau_max - limits.tau_min))
 
 
 def require_sample_bound(start: State, finish: State, limits: Limits, model: AxisModel, table) -> None:
