@@ -230,7 +230,10 @@ def push_up_control(omega, tau, h, k, c, u_lo, u_hi, tau_lo, tau_hi, w_hi, landi
     # The closed-form root is off by rounding only, mostly 2^5 to 2^9 ulps (s1 = s0 + u h rounds
     # to the ulp of s0): bracket the answer from it with steps growing 4x from ~2^4 ulps, then
     # bisect there. Where the peak in floats grows with u, as it does in real numbers, the
-    # answer is the largest u in [bottom, top] that keeps w_hi, whatever the bracket.
+    # answer is the largest u in [bottom, top] that keeps w_hi, whatever the bracket. It does
+    # for a landing peak while the braking count n stays: each rounded operation is monotone
+    # in its operands, which grow with u (k, h, n >= 0); it may step back by rounding where n
+    # steps, where s1 passes 0 (the vertex term drops) and in the crossing's quotient.
     u = min(max(u, bottom), top)
     step = 6.4e-15 * max(abs(u_lo), u_hi)
     if velocity_peak(omega, tau, u, h, k, c, u_lo, tau_lo, landing) <= w_hi:
