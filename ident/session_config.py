@@ -116,7 +116,7 @@ def check_within_limits(settings: SessionSettings, config) -> None:
     the session, naming a sample (axis1.theta[73527]), not the field."""
     friction = settings.friction
     run_up = map_run_up_rad(friction, friction.high_speed_rad_s)
-    low, high = min(friction.start_rad, friction.end_rad) - run_up, max(friction.start_rad, friction.end_rad) + run_up
+    low, high = dataclasses.replace(friction, run_up_rad=run_up).travel_rad()
     for axis in config.axes:
         lim = axis.limits
         limits = f"axis {axis.node_id}'s position limits [{lim.position_min:g}, {lim.position_max:g}] rad"
