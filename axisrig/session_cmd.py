@@ -66,6 +66,7 @@ def sim_truth(rig_data: dict, node_ids) -> dict:
 def run(args) -> int:
     from ident.session import run_session
     from ident.session_config import check_within_limits, session_settings
+    from ident.session_report import check_stops
 
     config = rig_config(args)   # --sim without a rig file: the realistic simulated rig's in-position window
     rig_data, base_dir = _rig_data(args.config, config)
@@ -80,7 +81,7 @@ def run(args) -> int:
         print(json.dumps(result))
     else:
         print("\n".join(summary_lines(result)))
-    stops = [f"{name}: {why}" for name, why in ((result["check"] or {}).get("stopped_by") or {}).items() if why]
+    stops = check_stops(result["check"])
     if stops:   # as a stream's: an axis off target (not settled in its window) is never exit 0
         print(f"axisrig: the check move's streams stopped ({'; '.join(stops)}); report in {result['report']}",
               file=sys.stderr)

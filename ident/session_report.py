@@ -80,6 +80,13 @@ def _model_table(entry: dict) -> list[str]:
     return lines
 
 
+def check_stops(check: dict | None) -> list[str]:
+    """The "variant: why" of each of the check move's streams (none, default, identified) that was
+    stopped; none without a check move."""
+    stopped = (check or {}).get("stopped_by") or {}
+    return [f"{name}: {stopped[name]}" for name in ("none", "default", "identified") if stopped.get(name)]
+
+
 def _check_lines(check: dict) -> list[str]:
     peak = check["peak_following_error_rad"]
     nodes = sorted(check["per_axis"]["none"])
@@ -90,8 +97,7 @@ def _check_lines(check: dict) -> list[str]:
     for name in ("none", "default", "identified"):
         cells = " | ".join(f"{check['per_axis'][name][n] * 1e3:.4f}" for n in nodes)
         lines.append(f"| {name} | {cells} | {peak[name] * 1e3:.4f} |")
-    stops = [f"{name}: {check['stopped_by'][name]}" for name in ("none", "default", "identified")
-             if check.get("stopped_by", {}).get(name)]
+    stops = check_stops(check)
     if stops:
         lines += ["", "Stream stops (the peak covers what was streamed): " + "; ".join(stops)]
     lines += ["", f"Identified / default: {100 * check['identified_over_default']:.1f} % (must be <= 50 %); "
