@@ -11,7 +11,6 @@ import functools
 import logging
 import sys
 
-
 from drives.config import Timeouts, default_config, load_config
 from drives.errors import DrivesError, ParameterNameError
 from drives.parameters import ParameterTable
