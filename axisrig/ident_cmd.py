@@ -206,10 +206,9 @@ def _run_experiment(args, experiment, settings, lines, check) -> int:
 
 @bus_errors
 def run_prbs(args) -> int:
+    from ident.drive_axis import DriveAxis
     from ident.experiments import prbs_experiment
     from ident.prbs_session import PrbsSettings
-
-    from ident.drive_axis import DriveAxis
 
     settings = PrbsSettings(amplitude_nm=args.amplitude, hold_samples=args.hold, samples=args.samples,
                             records=args.records, seed=args.seed)
