@@ -225,9 +225,10 @@ def test_experiments_beyond_the_axis_limits_are_refused_before_the_session_start
     """The stream refused them once the session got there (the check move after every step), naming a
     sample of the motion; the rig file's field is named before the rig opens, and no --out is left."""
     rig = tmp_path / "rig.yaml"
-    rig.write_text(RIG.replace("session:\n", f"session:\n  {section}\n").replace(
-        "  friction: {start_rad: -0.05, end_rad: 0.05}\n", "" if section.startswith("friction") else
-        "  friction: {start_rad: -0.05, end_rad: 0.05}\n"))
+    text = RIG.replace("session:\n", f"session:\n  {section}\n")
+    if section.startswith("friction"):   # in place of the file's own friction section
+        text = text.replace("  friction: {start_rad: -0.05, end_rad: 0.05}\n", "")
+    rig.write_text(text)
     assert main(["session", "--sim", "--config", str(rig), "--out", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
