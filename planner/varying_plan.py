@@ -164,8 +164,8 @@ def count_plan(search, n, x0, finish, h, limits, theta0, dtheta, k_table, c_tabl
             current = sized(new_search(n + MIN_LENGTH), n, problem)
         # the refined retry of the limits as given knows the plain plan's rows (the first attempt's)
         plain = rows if given else np.empty((7, 0))
-        status, rows, patch_index = _rows_at_count(current, n, problem, at_rest(finish, problem), limits, tolerance,
-                                                   every_side, refine, plain, patch_index)
+        status, rows, patch_index = rows_at_count(current, n, problem, at_rest(finish, problem), limits, tolerance,
+                                                  every_side, refine, plain, patch_index)
         if status == LANDED:
             return True, rows, patch_index, search
         if status == BLOCKED:
@@ -218,20 +218,15 @@ def move_range(start: State, finish: State, limits: Limits, model: AxisModel,
 
 
 @njit(cache=True)
-def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine):
+def rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine, plain, plain_index):
     """(status, rows, patch index): the interpolated pair of n samples corrected onto the finish (module docstring).
 
     status LANDED: rows keep `limits` (the true ones; problem's may be drawn in) and end on the finish;
     OUTSIDE: they do not; BLOCKED: no pair brackets the finish (every_side False: none of the finish's side).
+    plain, plain_index: what the plain pair (refine False) of the same search and problem gave, OUTSIDE (no
+    rows: not planned). Where no refined pair brackets the finish, `nearest_pair` takes the plain pair again,
+    so its rows are returned without correcting it again.
     """
-    return _rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine, np.empty((7, 0)), -1)
-
-
-@njit(cache=True)
-def _rows_at_count(search, n, problem, rest_finish, limits, tolerance, every_side, refine, plain, plain_index):
-    """`rows_at_count`; plain, plain_index: what the plain pair (refine False) of the same search and problem
-    gave, OUTSIDE (no rows: not planned). Where no refined pair brackets the finish, `nearest_pair` takes the
-    plain pair again, so its rows are returned without correcting it again."""
     x0, finish, h = problem.x0, problem.finish, problem.h
     theta0, dtheta, k_table, c_table = problem.theta0, problem.dtheta, problem.k_table, problem.c_table
     found, refined, u_above, u_below, above, below = nearest_pair(search, n, problem, rest_finish, every_side, refine)
