@@ -123,13 +123,6 @@ def ik_point(par, p, theta):
 
 
 @njit(cache=True)
-def fk_point(par, theta, p):
-    """The plate position p (m) as the lower of the two intersections of the three spheres
-    of radius r2 about the elbows moved in by r3; returns the status."""
-    return fk_into(par, theta, p, np.empty((6, 3)), np.empty((3, 3, 3)))
-
-
-@njit(cache=True)
 def elbows_into(par, theta, elbows):
     """Fill elbows (3, 3, 3): every arm's rows of `elbow`."""
     for i in range(3):
@@ -138,8 +131,10 @@ def elbows_into(par, theta, elbows):
 
 @njit(cache=True)
 def fk_into(par, theta, p, work, elbows):
-    """`fk_point` with its scratch rows given (6, 3: the three sphere centres, ex, ey, ez); fills elbows
-    (`elbows_into`) on the way, for `constraint_into` at the same pose."""
+    """The plate position p (m) as the lower of the two intersections of the three spheres
+    of radius r2 about the elbows moved in by r3; returns the status. work: scratch rows (6, 3: the
+    three sphere centres, ex, ey, ez); fills elbows (`elbows_into`) on the way, for `constraint_into`
+    at the same pose."""
     r2, r3 = par[R2], par[R3]
     c, ex, ey, ez = work[0:3], work[3], work[4], work[5]
     elbows_into(par, theta, elbows)
