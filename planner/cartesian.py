@@ -309,8 +309,7 @@ def onto_true_model(robot, move: SynchronisedMove, axes: list[AxisMove], gear, h
 
 def _ends(axes: list[AxisMove]) -> tuple[np.ndarray, np.ndarray]:
     """(starts, finishes) (axes, 3) of the axes' states, [theta, omega, tau] each (`State.as_array`)."""
-    return (np.array([(a.start.theta, a.start.omega, a.start.tau) for a in axes], dtype=float),
-            np.array([(a.finish.theta, a.finish.omega, a.finish.tau) for a in axes], dtype=float))
+    return np.array([a.start.as_array() for a in axes]), np.array([a.finish.as_array() for a in axes])
 
 
 @njit(cache=True)
