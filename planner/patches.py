@@ -294,10 +294,8 @@ def best_patches(n, fwd, bwd, forward_set, backward_set, stop, theta_finish, h, 
             # held stretch below p within this part of the order (`_held_room`)
             held_low = _held_extent(fwd, fi, p, threshold, held_f)[0] if constant and p <= retry_at else p
             room = p - held_low
-            if step <= p_first:
-                room = min(room, p)
-            else:
-                room = min(room, p - p_first - 1)
+            if step > p_first:
+                room = min(room, p - p_first - 1)   # not below this part of the order (the first ends at 0)
             repeated = not mirrored   # every patch of this p repeats one of p + 1 (the skip below)
             x[0] = fwd[fi, p, 0]
             x[1] = fwd[fi, p, 1]
