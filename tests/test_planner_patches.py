@@ -8,7 +8,7 @@ from planner import patches
 from planner.plan import validated_table
 from planner.references.benchmark import planner_inputs
 from planner.references.random_cases import moving_cases
-from planner.search import _compute_side, new_search, problem_of, side_sets
+from planner.search import MIN_LENGTH, _compute_side, new_search, problem_of, side_sets
 
 # (seed, case number, sample counts): full scans that fail and the one that finds N (bench plan seeds)
 SCANS = [(5, 38, (430, 434)), (11, 101, (515, 520))]
@@ -20,7 +20,7 @@ def scan_inputs(seed, number, n, side):
     table = validated_table(start, finish, limits, model)
     x0, xf = start.as_array(), finish.as_array()
     problem = problem_of(x0, xf, float(model.h), limits.as_array(), *table)
-    search = new_search(n + 16)
+    search = new_search(n + MIN_LENGTH)
     _compute_side(search, 0, problem)
     forward_set, backward_set = side_sets(side)
     return (n, search.fwd, search.bwd, forward_set, backward_set, 0, xf[0], float(model.h), limits.as_array(),
