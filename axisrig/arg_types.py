@@ -9,15 +9,18 @@ import math
 from typing import Callable
 
 
-def whole_number(minimum: int) -> Callable[[str], int]:
-    """The argparse type of a count of at least `minimum`; the rule reads the same for every bad value."""
+def whole_number(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """The argparse type of a count of at least `minimum` (and at most `maximum`, where given);
+    the rule reads the same for every bad value."""
+    rule = f">= {minimum}" if maximum is None else f"from {minimum} to {maximum}"
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= {minimum}")
+        if value is None or value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a whole number {rule}")
         return value
     return parse
 

@@ -7,6 +7,11 @@ import sys
 
 from axisrig.arg_types import seconds, whole_number
 
+# Bounds on a run's size: a bench of 100 000 cases already takes hours (the LP a few hundred ms a case),
+# and a mistyped count beyond it would run for ever.
+MAX_CASES = 100_000
+MAX_REPEATS = 1_000
+
 
 def register(subparsers) -> None:
     from planner.references.benchmark import DEFAULT_CASES, DEFAULT_REPEATS
@@ -15,17 +20,17 @@ def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="benchmarks")
     which = bench.add_subparsers(dest="benchmark", required=True)
     parser = which.add_parser("plan", help="lock to first vs ruckig vs the discrete optimum: time, samples, limits")
-    parser.add_argument("--cases", type=whole_number(0), default=DEFAULT_CASES, metavar="N",
+    parser.add_argument("--cases", type=whole_number(0, MAX_CASES), default=DEFAULT_CASES, metavar="N",
                         help=f"seeded random cases besides the four thesis cases; default {DEFAULT_CASES}")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="S", help=f"default {DEFAULT_SEED}")
-    parser.add_argument("--repeats", type=whole_number(1), default=DEFAULT_REPEATS, metavar="R",
+    parser.add_argument("--repeats", type=whole_number(1, MAX_REPEATS), default=DEFAULT_REPEATS, metavar="R",
                         help=f"timed calls per case, the median counts; default {DEFAULT_REPEATS}")
     parser.add_argument("--no-lp", action="store_true",
                         help="skip the discrete optimum (LP, a few hundred ms per case)")
     parser.add_argument("--json", action="store_true", help="also print the table as one JSON object (last line)")
     parser.set_defaults(run=run_plan)
     sync = which.add_parser("sync", help="synchronised Cartesian moves of the robot vs ruckig with worst-case limits")
-    sync.add_argument("--moves", type=whole_number(1), default=200, metavar="N", help="seeded random moves; default 200")
+    sync.add_argument("--moves", type=whole_number(1, MAX_CASES), default=200, metavar="N", help="seeded random moves; default 200")
     sync.add_argument("--seed", type=int, default=11, metavar="S", help="default 11")
     sync.add_argument("--robot", metavar="FILE", help="robot file; default examples/flexpicker.yaml")
     sync.add_argument("--json", action="store_true", help="also print the report as one JSON object (last line)")

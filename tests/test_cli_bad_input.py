@@ -80,9 +80,17 @@ def test_a_negative_or_non_finite_time_is_refused_with_its_flag(capsys, argv, fl
     assert f"argument {flag}: '{argv[-1]}' must be a finite time {rule}" in err
 
 
-@pytest.mark.parametrize("moves", ["0", "-3", "two"])
+@pytest.mark.parametrize("moves", ["0", "-3", "two", "100001", "1e12"])
 def test_bench_moves_states_one_rule_for_every_bad_count(capsys, moves):
-    assert f"'{moves}' must be a whole number >= 1" in refused(capsys, "bench", "sync", "--moves", moves)
+    assert f"'{moves}' must be a whole number from 1 to 100000" in refused(capsys, "bench", "sync", "--moves", moves)
+
+
+@pytest.mark.parametrize("flag, value, rule", [("--cases", "100001", "from 0 to 100000"),
+                                               ("--cases", "-1", "from 0 to 100000"),
+                                               ("--repeats", "1001", "from 1 to 1000"),
+                                               ("--repeats", "0", "from 1 to 1000")])
+def test_bench_plan_refuses_a_run_beyond_its_bound(capsys, flag, value, rule):
+    assert f"argument {flag}: '{value}' must be a whole number {rule}" in refused(capsys, "bench", "plan", flag, value)
 
 
 @pytest.mark.parametrize("command", [["prbs"], ["oscillation"], ["pendulum", "--mass", "1", "--l-mass", "0.3"]],
